@@ -1,0 +1,25 @@
+//! Subcommands of `espm-post`: one module per command, each with its `Args` and `run`.
+
+use clap::{Parser, Subcommand};
+
+pub mod pipeline;
+
+/// Forces on a plough moving through a granular bed, by the extended strain path method.
+#[derive(Debug, Parser)]
+#[command(name = "espm-post", version, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub pipeline: pipeline::Args,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {}
+
+/// Runs the command line's request.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None => pipeline::run(cli.pipeline),
+    }
+}

@@ -1,0 +1,10 @@
+//! `espm`: forces on a plough in a granular bed by the extended strain path method
+//! (Sonar, Modi & Sharma, J. Fluid Mech. 2019). See `ARCHITECTURE.md` for the stages.
+
+pub mod cli;
+pub mod dem;
+pub mod dump;
+pub mod grid;
+pub mod kinematics;
+pub mod progress;
+pub mod scene;

@@ -1,0 +1,515 @@
+//! The scene file (`scene.toml`): what every engine and tool shares about one plough run.
+//!
+//! Inputs: TOML text (DESIGN §5). Output: a validated [`Scene`]. Unknown keys are errors and
+//! impossible values are errors that name the key (`plough.angle_deg`, `espm.grid`, …).
+//! Units are those of the scene (`units = "lj"`: g = 1 and the paper's Table 1 lengths).
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// An error in a scene file: where, and what is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Syntax { path: String, message: String },
+    #[error("{path}: key `{key}`: {message}")]
+    Value {
+        path: String,
+        key: String,
+        message: String,
+    },
+}
+
+/// Unit system of the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Units {
+    /// Nondimensional, g = 1 (the paper's Table 1).
+    Lj,
+    /// SI units.
+    Si,
+}
+
+/// The dump axes that form the 2D plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Plane {
+    /// x horizontal, y vertical (true 2D).
+    Xy,
+    /// x horizontal, z vertical (a quasi-2D slab; dump z becomes y).
+    Xz,
+}
+
+impl Plane {
+    /// Index of the dump axis used as the vertical coordinate.
+    pub fn vertical_axis(self) -> usize {
+        match self {
+            Plane::Xy => 1,
+            Plane::Xz => 2,
+        }
+    }
+    /// Index of the out-of-plane dump axis (averaged over).
+    pub fn normal_axis(self) -> usize {
+        match self {
+            Plane::Xy => 2,
+            Plane::Xz => 1,
+        }
+    }
+}
+
+/// Smoothing parameter: R's `spar`, or no smoothing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Spar {
+    Value(f64),
+    #[serde(with = "none_string")]
+    None,
+}
+
+mod none_string {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str("none")
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+        let s = String::deserialize(d)?;
+        if s == "none" {
+            Ok(())
+        } else {
+            Err(serde::de::Error::custom(format!(
+                "expected a number or \"none\", found \"{s}\""
+            )))
+        }
+    }
+}
+
+impl std::str::FromStr for Spar {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s == "none" {
+            return Ok(Spar::None);
+        }
+        s.parse::<f64>()
+            .map(Spar::Value)
+            .map_err(|_| format!("spar must be a number or `none`, found `{s}`"))
+    }
+}
+
+impl Spar {
+    /// The numeric spar, or `None` when smoothing is off.
+    pub fn value(self) -> Option<f64> {
+        match self {
+            Spar::Value(v) => Some(v),
+            Spar::None => None,
+        }
+    }
+}
+
+/// Grain properties (`[grains]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grains {
+    /// Grain material density (mass per area in 2D, per volume in 3D). Table 1: m = 0.45 for
+    /// d = 0.67 gives 1.2764.
+    #[serde(default = "defaults::density")]
+    pub density: f64,
+    /// Grain diameters; default the paper's bidisperse 0.67 / 0.47 (ratio 1 : 0.7).
+    #[serde(default = "defaults::diameters")]
+    pub diameters: Vec<f64>,
+    /// Number fractions of each diameter; they must sum to 1.
+    #[serde(default = "defaults::fractions")]
+    pub fractions: Vec<f64>,
+    /// Coulomb friction coefficient μ between grains (and with walls and plough).
+    #[serde(default = "defaults::friction")]
+    pub friction: f64,
+    /// Normal restitution coefficient e_n, in (0, 1].
+    #[serde(default = "defaults::restitution")]
+    pub restitution: f64,
+    /// Normal spring constant k_n (Table 1: 1e6 in units of mg/l).
+    #[serde(default = "defaults::stiffness")]
+    pub kn: f64,
+    /// Tangential spring constant k_t.
+    #[serde(default = "defaults::stiffness")]
+    pub kt: f64,
+    /// Whether grains rotate (the paper suppresses rotation).
+    #[serde(default)]
+    pub rotation: bool,
+    /// Atom types that are container walls, not grains.
+    #[serde(default)]
+    pub wall_types: Vec<i64>,
+}
+
+/// The plough (`[plough]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plough {
+    /// Atom type of the plough's discs.
+    #[serde(rename = "type", default = "defaults::plough_type")]
+    pub atom_type: i64,
+    /// Inclination α of the face to the horizontal, degrees, in (0, 90].
+    #[serde(default = "defaults::angle")]
+    pub angle_deg: f64,
+    /// Depth of cut H: the tip below the undisturbed surface.
+    #[serde(default = "defaults::depth")]
+    pub depth: f64,
+    /// Ploughing speed v_c along +x.
+    #[serde(default = "defaults::speed")]
+    pub speed: f64,
+    /// Out-of-plane width; 2D forces are per unit width and are also reported × width.
+    #[serde(default = "defaults::width")]
+    pub width: f64,
+}
+
+/// ESPM post-processing settings (`[espm]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Espm {
+    /// Grid spacing h (paper: 0.5).
+    #[serde(default = "defaults::grid")]
+    pub grid: f64,
+    /// R smooth.spline `spar` (paper: 0.6), or "none".
+    #[serde(default = "defaults::spar")]
+    pub spar: Spar,
+    /// Yield threshold β: a node flows when |D| > β |D|_max (paper: 0.05).
+    #[serde(default = "defaults::beta")]
+    pub beta: f64,
+    /// Bulk internal friction angle φ, degrees, in [0, 90).
+    #[serde(default = "defaults::phi")]
+    pub phi_deg: f64,
+    /// Bulk density ρ; when absent, grain density × bulk solid fraction.
+    #[serde(default)]
+    pub density: Option<f64>,
+}
+
+/// A validated scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default = "defaults::units")]
+    pub units: Units,
+    /// Magnitude of gravity g.
+    #[serde(default = "defaults::gravity")]
+    pub gravity: f64,
+    #[serde(default = "defaults::plane")]
+    pub plane: Plane,
+    /// The simulation's timestep; dump steps × dt = time.
+    #[serde(default = "defaults::dt")]
+    pub dt: f64,
+    #[serde(default)]
+    pub grains: Grains,
+    #[serde(default)]
+    pub plough: Plough,
+    #[serde(default)]
+    pub espm: Espm,
+    /// Built-in DEM settings (`[dem]`); other tools ignore this table.
+    #[serde(default)]
+    pub dem: crate::dem::DemSettings,
+}
+
+mod defaults {
+    use super::*;
+    pub fn density() -> f64 {
+        1.2764
+    }
+    pub fn diameters() -> Vec<f64> {
+        vec![0.67, 0.47]
+    }
+    pub fn fractions() -> Vec<f64> {
+        vec![0.5, 0.5]
+    }
+    pub fn friction() -> f64 {
+        0.3
+    }
+    pub fn restitution() -> f64 {
+        0.5
+    }
+    pub fn stiffness() -> f64 {
+        1.0e6
+    }
+    pub fn plough_type() -> i64 {
+        2
+    }
+    pub fn angle() -> f64 {
+        50.0
+    }
+    pub fn depth() -> f64 {
+        10.0
+    }
+    pub fn speed() -> f64 {
+        10.0
+    }
+    pub fn width() -> f64 {
+        1.0
+    }
+    pub fn grid() -> f64 {
+        0.5
+    }
+    pub fn spar() -> Spar {
+        Spar::Value(0.6)
+    }
+    pub fn beta() -> f64 {
+        0.05
+    }
+    pub fn phi() -> f64 {
+        25.0
+    }
+    pub fn units() -> Units {
+        Units::Lj
+    }
+    pub fn gravity() -> f64 {
+        1.0
+    }
+    pub fn plane() -> Plane {
+        Plane::Xy
+    }
+    pub fn dt() -> f64 {
+        1.0e-4
+    }
+}
+
+impl Default for Grains {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults of [grains]")
+    }
+}
+impl Default for Plough {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults of [plough]")
+    }
+}
+impl Default for Espm {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults of [espm]")
+    }
+}
+impl Default for Scene {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults of a scene")
+    }
+}
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Scene::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates scene text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Syntax {
+            path: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        scene
+            .validate()
+            .map_err(|(key, message)| SceneError::Value {
+                path: origin.to_string(),
+                key,
+                message,
+            })?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML text (what decks and dump directories carry).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let g = &self.grains;
+        let p = &self.plough;
+        let e = &self.espm;
+        positive("gravity", self.gravity)?;
+        positive("dt", self.dt)?;
+        positive("grains.density", g.density)?;
+        if g.diameters.is_empty() {
+            return bad("grains.diameters", "needs at least one diameter");
+        }
+        for d in &g.diameters {
+            positive("grains.diameters", *d)?;
+        }
+        if g.fractions.len() != g.diameters.len() {
+            return bad(
+                "grains.fractions",
+                &format!(
+                    "has {} entries but grains.diameters has {}",
+                    g.fractions.len(),
+                    g.diameters.len()
+                ),
+            );
+        }
+        for f in &g.fractions {
+            if !(f.is_finite() && *f >= 0.0) {
+                return bad("grains.fractions", &format!("{f} is not a fraction ≥ 0"));
+            }
+        }
+        let total: f64 = g.fractions.iter().sum();
+        if (total - 1.0).abs() > 1e-9 {
+            return bad("grains.fractions", &format!("sum to {total}, not 1"));
+        }
+        non_negative("grains.friction", g.friction)?;
+        if !(g.restitution > 0.0 && g.restitution <= 1.0) {
+            return bad(
+                "grains.restitution",
+                &format!("{} is outside (0, 1]", g.restitution),
+            );
+        }
+        positive("grains.kn", g.kn)?;
+        non_negative("grains.kt", g.kt)?;
+        if g.wall_types.contains(&p.atom_type) {
+            return bad(
+                "grains.wall_types",
+                &format!("contains the plough's type {}", p.atom_type),
+            );
+        }
+        if !(p.angle_deg > 0.0 && p.angle_deg <= 90.0) {
+            return bad(
+                "plough.angle_deg",
+                &format!("{} is outside (0°, 90°]", p.angle_deg),
+            );
+        }
+        positive("plough.depth", p.depth)?;
+        if !(p.speed.is_finite() && p.speed >= 0.0) {
+            return bad("plough.speed", &format!("{} is not a speed ≥ 0", p.speed));
+        }
+        positive("plough.width", p.width)?;
+        positive("espm.grid", e.grid)?;
+        if let Spar::Value(s) = e.spar
+            && !(s.is_finite() && (-1.5..=3.0).contains(&s))
+        {
+            return bad("espm.spar", &format!("{s} is outside R's range [-1.5, 3]"));
+        }
+        if !(e.beta > 0.0 && e.beta < 1.0) {
+            return bad("espm.beta", &format!("{} is outside (0, 1)", e.beta));
+        }
+        if !(e.phi_deg >= 0.0 && e.phi_deg < 90.0) {
+            return bad(
+                "espm.phi_deg",
+                &format!("{} is outside [0°, 90°)", e.phi_deg),
+            );
+        }
+        if let Some(rho) = e.density {
+            positive("espm.density", rho)?;
+        }
+        self.dem.validate()?;
+        Ok(())
+    }
+
+    /// The largest grain diameter.
+    pub fn large_diameter(&self) -> f64 {
+        self.grains.diameters.iter().cloned().fold(0.0, f64::max)
+    }
+}
+
+fn bad(key: &str, message: &str) -> Result<(), (String, String)> {
+    Err((key.to_string(), message.to_string()))
+}
+
+/// Requires a finite value > 0.
+pub(crate) fn positive(key: &str, v: f64) -> Result<(), (String, String)> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        bad(key, &format!("{v} must be a finite number > 0"))
+    }
+}
+
+/// Requires a finite value ≥ 0.
+pub(crate) fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        bad(key, &format!("{v} must be a finite number ≥ 0"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err_key(text: &str) -> String {
+        match Scene::parse(text, "scene.toml") {
+            Err(SceneError::Value { key, .. }) => key,
+            Err(SceneError::Syntax { message, .. }) => format!("syntax: {message}"),
+            other => panic!("expected an error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn design_example_parses_with_its_values() {
+        let text = r#"
+units = "lj"
+gravity = 1.0
+plane = "xy"
+dt = 1.0e-4
+[grains]
+density = 1.2764
+diameters = [0.67, 0.47]
+fractions = [0.5, 0.5]
+friction = 0.3
+restitution = 0.5
+kn = 1.0e6
+kt = 1.0e6
+rotation = false
+wall_types = []
+[plough]
+type = 2
+angle_deg = 50.0
+depth = 10.0
+speed = 10.0
+width = 1.0
+[espm]
+grid = 0.5
+spar = 0.6
+beta = 0.05
+phi_deg = 25.0
+"#;
+        let s = Scene::parse(text, "x").unwrap();
+        assert_eq!(s.plough.atom_type, 2);
+        assert_eq!(s.espm.spar, Spar::Value(0.6));
+        assert_eq!(s.espm.density, None);
+        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+    }
+
+    #[test]
+    fn spar_none_is_accepted() {
+        let s = Scene::parse("[espm]\nspar = \"none\"\n", "x").unwrap();
+        assert_eq!(s.espm.spar, Spar::None);
+        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+    }
+
+    #[test]
+    fn impossible_values_name_their_key() {
+        assert_eq!(err_key("[plough]\nangle_deg = 0.0"), "plough.angle_deg");
+        assert_eq!(err_key("[plough]\nangle_deg = 91.0"), "plough.angle_deg");
+        assert_eq!(err_key("[espm]\ngrid = 0.0"), "espm.grid");
+        assert_eq!(err_key("[espm]\ngrid = -1.0"), "espm.grid");
+        assert_eq!(err_key("[grains]\ndensity = -1.0"), "grains.density");
+        assert_eq!(err_key("[espm]\ndensity = -2.0"), "espm.density");
+        assert_eq!(
+            err_key("[grains]\nfractions = [0.5, 0.6]"),
+            "grains.fractions"
+        );
+        assert_eq!(err_key("[grains]\nrestitution = 0.0"), "grains.restitution");
+        assert_eq!(err_key("[espm]\nbeta = 1.5"), "espm.beta");
+        assert_eq!(err_key("[plough]\ndepth = 0.0"), "plough.depth");
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_that_name_them() {
+        let k = err_key("[plough]\nangel_deg = 50.0");
+        assert!(k.contains("angel_deg"), "{k}");
+        let k = err_key("colour = \"red\"");
+        assert!(k.contains("colour"), "{k}");
+    }
+}
