@@ -7,6 +7,8 @@
 
 use serde::Serialize;
 
+pub mod bin;
+
 /// A rectangular block of grid nodes in the plough frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Grid {
@@ -116,6 +118,8 @@ pub struct Window {
     pub count: Vec<u64>,
     /// Solid fraction per node: Σ grain area / (samples_in_time · h²) (DESIGN §4.2).
     pub solid_fraction: Vec<f64>,
+    /// Per column: the number of frame pairs in which it held at least one sample.
+    pub column_presence: Vec<usize>,
     /// Mean DEM pressure per grain (eq. 5.7) per node, when the dumps carry it.
     pub dem_pressure: Option<Vec<f64>>,
 }

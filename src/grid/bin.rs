@@ -1,0 +1,396 @@
+//! Binning of velocity samples on the grid (paper §4.1, Fig. 4; DESIGN §4.2).
+//!
+//! Inputs: [`Sample`]s in the plough frame, grouped by frame pair (or frame). Output: a
+//! [`BinnedField`]: per node and time window the pooled mean velocity ΣV/Σcount, the sample
+//! count, the solid fraction Σ(grain measure)/(pairs · h² · depth) and the mean DEM pressure.
+//! The grid grows to cover every sample (or is cropped to a region); empty cells stay masked.
+//! Accumulators are per thread and merged, so binning runs in parallel over frame pairs.
+
+use super::{BinnedField, Grid, Window, node_index};
+use crate::kinematics::samples::Sample;
+
+/// How samples are pooled in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Windows {
+    /// Time of the first frame.
+    pub t_first: f64,
+    /// Window length; every pair's midpoint time maps to `floor((t − t_first)/length)`.
+    pub length: f64,
+    /// Number of windows.
+    pub count: usize,
+}
+
+impl Windows {
+    /// One window over the whole run (steady flow).
+    pub fn steady(t_first: f64, t_last: f64) -> Windows {
+        Windows {
+            t_first,
+            length: (t_last - t_first).max(f64::MIN_POSITIVE),
+            count: 1,
+        }
+    }
+
+    /// Consecutive equal windows, each at least `min_length` long (developing flow: the time
+    /// the plough takes to travel 15 large-grain diameters, paper §4.1); at least one.
+    pub fn developing(t_first: f64, t_last: f64, min_length: f64) -> Windows {
+        let span = (t_last - t_first).max(f64::MIN_POSITIVE);
+        let count = ((span / min_length).floor() as usize).max(1);
+        Windows {
+            t_first,
+            length: span / count as f64,
+            count,
+        }
+    }
+
+    /// The window of a sample time.
+    pub fn of(&self, t: f64) -> usize {
+        (((t - self.t_first) / self.length).floor().max(0.0) as usize).min(self.count - 1)
+    }
+}
+
+/// Settings of the binning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BinSettings {
+    /// Cell side h.
+    pub h: f64,
+    pub windows: Windows,
+    /// Keep only samples with X in [x0, x1] and Y in [y0, y1] (plough frame).
+    pub region: Option<[f64; 4]>,
+    /// Out-of-plane depth dividing the solid fraction (1 in 2D, the box depth in 3D).
+    pub depth: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Cell {
+    count: u64,
+    vx: f64,
+    vy: f64,
+    measure: f64,
+    pressure_count: u64,
+    pressure: f64,
+}
+
+impl Cell {
+    fn add(&mut self, s: &Sample) {
+        self.count += 1;
+        self.vx += s.vx;
+        self.vy += s.vy;
+        self.measure += s.measure;
+        if s.pressure.is_finite() {
+            self.pressure_count += 1;
+            self.pressure += s.pressure;
+        }
+    }
+    fn merge(&mut self, o: &Cell) {
+        self.count += o.count;
+        self.vx += o.vx;
+        self.vy += o.vy;
+        self.measure += o.measure;
+        self.pressure_count += o.pressure_count;
+        self.pressure += o.pressure;
+    }
+}
+
+/// A growable dense block of cells of one window.
+#[derive(Debug, Clone, Default)]
+struct Block {
+    i0: i64,
+    j0: i64,
+    nx: usize,
+    ny: usize,
+    cells: Vec<Cell>,
+    /// Pairs in which each column held a sample, and the last pair that was counted.
+    column_pairs: Vec<u64>,
+    column_last: Vec<u64>,
+    pairs: u64,
+}
+
+impl Block {
+    fn contains(&self, i: i64, j: i64) -> bool {
+        i >= self.i0 && j >= self.j0 && i < self.i0 + self.nx as i64 && j < self.j0 + self.ny as i64
+    }
+
+    /// Re-lays the block out so that it covers [i0, i1] × [j0, j1] as well.
+    fn grow(&mut self, i0: i64, i1: i64, j0: i64, j1: i64) {
+        let (ni0, nj0) = if self.cells.is_empty() {
+            (i0, j0)
+        } else {
+            (self.i0.min(i0), self.j0.min(j0))
+        };
+        let (ni1, nj1) = if self.cells.is_empty() {
+            (i1, j1)
+        } else {
+            (
+                (self.i0 + self.nx as i64 - 1).max(i1),
+                (self.j0 + self.ny as i64 - 1).max(j1),
+            )
+        };
+        let (nx, ny) = ((ni1 - ni0 + 1) as usize, (nj1 - nj0 + 1) as usize);
+        let mut cells = vec![Cell::default(); nx * ny];
+        let mut column_pairs = vec![0; nx];
+        let mut column_last = vec![u64::MAX; nx];
+        for jy in 0..self.ny {
+            for ix in 0..self.nx {
+                let (i, j) = (self.i0 + ix as i64, self.j0 + jy as i64);
+                cells[(j - nj0) as usize * nx + (i - ni0) as usize] = self.cells[jy * self.nx + ix];
+            }
+        }
+        for ix in 0..self.nx {
+            let c = (self.i0 + ix as i64 - ni0) as usize;
+            column_pairs[c] = self.column_pairs[ix];
+            column_last[c] = self.column_last[ix];
+        }
+        *self = Block {
+            i0: ni0,
+            j0: nj0,
+            nx,
+            ny,
+            cells,
+            column_pairs,
+            column_last,
+            pairs: self.pairs,
+        };
+    }
+
+    fn add(&mut self, pair: u64, i: i64, j: i64, s: &Sample) {
+        if !self.contains(i, j) {
+            // Grow with a margin so that a drifting field re-lays out rarely.
+            let m = 16;
+            self.grow(i - m, i + m, j - m, j + m);
+        }
+        let (ix, jy) = ((i - self.i0) as usize, (j - self.j0) as usize);
+        self.cells[jy * self.nx + ix].add(s);
+        if self.column_last[ix] != pair {
+            self.column_last[ix] = pair;
+            self.column_pairs[ix] += 1;
+        }
+    }
+
+    fn merge(&mut self, o: &Block) {
+        self.pairs += o.pairs;
+        if o.cells.is_empty() {
+            return;
+        }
+        self.grow(o.i0, o.i0 + o.nx as i64 - 1, o.j0, o.j0 + o.ny as i64 - 1);
+        for jy in 0..o.ny {
+            for ix in 0..o.nx {
+                let (i, j) = (
+                    (o.i0 + ix as i64 - self.i0) as usize,
+                    (o.j0 + jy as i64 - self.j0) as usize,
+                );
+                self.cells[j * self.nx + i].merge(&o.cells[jy * o.nx + ix]);
+            }
+        }
+        for ix in 0..o.nx {
+            self.column_pairs[(o.i0 + ix as i64 - self.i0) as usize] += o.column_pairs[ix];
+        }
+    }
+
+    /// Occupied bounds (i0, i1, j0, j1), if any cell holds a sample.
+    fn occupied_bounds(&self) -> Option<(i64, i64, i64, i64)> {
+        let mut b: Option<(i64, i64, i64, i64)> = None;
+        for (k, c) in self.cells.iter().enumerate() {
+            if c.count == 0 {
+                continue;
+            }
+            let (i, j) = (
+                self.i0 + (k % self.nx) as i64,
+                self.j0 + (k / self.nx) as i64,
+            );
+            b = Some(match b {
+                None => (i, i, j, j),
+                Some((a0, a1, b0, b1)) => (a0.min(i), a1.max(i), b0.min(j), b1.max(j)),
+            });
+        }
+        b
+    }
+
+    fn cell(&self, i: i64, j: i64) -> Cell {
+        if self.contains(i, j) {
+            self.cells[(j - self.j0) as usize * self.nx + (i - self.i0) as usize]
+        } else {
+            Cell::default()
+        }
+    }
+
+    fn column_pairs(&self, i: i64) -> u64 {
+        if i >= self.i0 && i < self.i0 + self.nx as i64 {
+            self.column_pairs[(i - self.i0) as usize]
+        } else {
+            0
+        }
+    }
+}
+
+/// Accumulates samples, pair by pair, into per-window blocks; merge per-thread binners with
+/// [`Binner::merge`], then [`Binner::finish`].
+#[derive(Debug, Clone)]
+pub struct Binner {
+    settings: BinSettings,
+    blocks: Vec<Block>,
+}
+
+impl Binner {
+    pub fn new(settings: BinSettings) -> Binner {
+        let blocks = vec![Block::default(); settings.windows.count];
+        Binner { settings, blocks }
+    }
+
+    /// Adds the samples of frame pair number `pair` (a unique sequence number), all at time
+    /// `t` (the pair's midpoint).
+    pub fn add_pair(&mut self, pair: u64, t: f64, samples: &[Sample]) {
+        let h = self.settings.h;
+        let region = self.settings.region;
+        let block = &mut self.blocks[self.settings.windows.of(t)];
+        block.pairs += 1;
+        for s in samples {
+            if let Some([x0, x1, y0, y1]) = region
+                && !(s.x >= x0 && s.x <= x1 && s.y >= y0 && s.y <= y1)
+            {
+                continue;
+            }
+            block.add(pair, node_index(s.x, h), node_index(s.y, h), s);
+        }
+    }
+
+    /// Pools another binner's samples into this one.
+    pub fn merge(mut self, other: Binner) -> Binner {
+        for (a, b) in self.blocks.iter_mut().zip(&other.blocks) {
+            a.merge(b);
+        }
+        self
+    }
+
+    /// The binned field on the smallest grid holding every occupied cell of every window.
+    pub fn finish(self) -> BinnedField {
+        let h = self.settings.h;
+        let bounds = self
+            .blocks
+            .iter()
+            .filter_map(Block::occupied_bounds)
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)));
+        let grid = match bounds {
+            Some((i0, i1, j0, j1)) => Grid {
+                h,
+                i0,
+                j0,
+                nx: (i1 - i0 + 1) as usize,
+                ny: (j1 - j0 + 1) as usize,
+            },
+            None => Grid {
+                h,
+                i0: 0,
+                j0: 0,
+                nx: 0,
+                ny: 0,
+            },
+        };
+        let windows = self
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(w, b)| self.window(&grid, w, b))
+            .collect();
+        BinnedField { grid, windows }
+    }
+
+    fn window(&self, grid: &Grid, w: usize, b: &Block) -> Window {
+        let s = &self.settings;
+        let t_start = s.windows.t_first + w as f64 * s.windows.length;
+        let pairs = b.pairs.max(1) as f64;
+        let area = s.h * s.h * s.depth;
+        let n = grid.len();
+        let (mut vx, mut vy) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        let (mut count, mut sf) = (vec![0; n], vec![0.0; n]);
+        let mut pressure = vec![f64::NAN; n];
+        let mut any_pressure = false;
+        for k in 0..n {
+            let (ix, iy) = grid.coords(k);
+            let c = b.cell(grid.i0 + ix as i64, grid.j0 + iy as i64);
+            count[k] = c.count;
+            sf[k] = c.measure / (pairs * area);
+            if c.count > 0 {
+                vx[k] = c.vx / c.count as f64;
+                vy[k] = c.vy / c.count as f64;
+            }
+            if c.pressure_count > 0 {
+                any_pressure = true;
+                pressure[k] = c.pressure / c.pressure_count as f64;
+            }
+        }
+        Window {
+            t_start,
+            t_end: t_start + s.windows.length,
+            t_mid: t_start + 0.5 * s.windows.length,
+            samples_in_time: b.pairs as usize,
+            vx,
+            vy,
+            count,
+            solid_fraction: sf,
+            column_presence: (0..grid.nx)
+                .map(|ix| b.column_pairs(grid.i0 + ix as i64) as usize)
+                .collect(),
+            dem_pressure: any_pressure.then_some(pressure),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(x: f64, y: f64, vx: f64, vy: f64) -> Sample {
+        Sample {
+            x,
+            y,
+            vx,
+            vy,
+            t: 0.0,
+            measure: 0.1,
+            pressure: f64::NAN,
+        }
+    }
+
+    #[test]
+    fn pooled_mean_over_pairs_and_threads() {
+        let settings = BinSettings {
+            h: 1.0,
+            windows: Windows::steady(0.0, 1.0),
+            region: None,
+            depth: 1.0,
+        };
+        let mut a = Binner::new(settings.clone());
+        let mut b = Binner::new(settings);
+        a.add_pair(
+            0,
+            0.2,
+            &[sample(0.1, 0.1, 1.0, 0.0), sample(0.2, -0.2, 2.0, 1.0)],
+        );
+        b.add_pair(
+            1,
+            0.7,
+            &[sample(0.4, 0.4, 6.0, 2.0), sample(40.0, 0.0, 1.0, 1.0)],
+        );
+        let f = a.merge(b).finish();
+        assert_eq!((f.grid.i0, f.grid.nx, f.grid.j0, f.grid.ny), (0, 41, 0, 1));
+        let w = &f.windows[0];
+        assert_eq!(w.count[0], 3);
+        assert_eq!(w.vx[0], 3.0);
+        assert_eq!(w.vy[0], 1.0);
+        assert!((w.solid_fraction[0] - 0.3 / 2.0).abs() < 1e-15);
+        assert!(w.vx[1].is_nan() && w.count[1] == 0);
+        assert_eq!(w.column_presence[0], 2);
+        assert_eq!(w.column_presence[40], 1);
+    }
+
+    #[test]
+    fn developing_windows_are_at_least_the_minimum_length() {
+        let w = Windows::developing(0.0, 10.0, 3.0);
+        assert_eq!(w.count, 3);
+        assert!(w.length >= 3.0);
+        assert_eq!(w.of(0.0), 0);
+        assert_eq!(w.of(9.99), 2);
+        assert_eq!(w.of(10.0), 2);
+        assert_eq!(Windows::developing(0.0, 1.0, 3.0).count, 1);
+    }
+}
