@@ -1,0 +1,310 @@
+//! From dump frames to the binned field (DESIGN §4.1–4.2): read frames in parallel batches,
+//! turn consecutive pairs into velocity samples (eq. 4.1), bin them per thread, merge; track
+//! the plough (tip, blade top, direct DEM force) frame by frame.
+
+use crate::dump::Frame;
+use crate::grid::BinnedField;
+use crate::grid::bin::{BinSettings, Binner, Windows};
+use crate::kinematics::samples::{
+    PloughState, SampleSettings, Samples, VelocitySource, frame_samples, pair_samples, plough_state,
+};
+use crate::scene::Scene;
+use rayon::prelude::*;
+
+/// Frames in time order with random access (a dump directory, or frames in memory).
+pub trait FrameSource: Sync {
+    /// Number of frames.
+    fn len(&self) -> usize;
+    /// True when there is no frame.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Timestep of frame `i` (known without reading the frame).
+    fn timestep(&self, i: usize) -> u64;
+    /// Reads frame `i`.
+    fn read(&self, i: usize) -> anyhow::Result<Frame>;
+}
+
+impl FrameSource for Vec<Frame> {
+    fn len(&self) -> usize {
+        Vec::len(self)
+    }
+    fn timestep(&self, i: usize) -> u64 {
+        self[i].timestep
+    }
+    fn read(&self, i: usize) -> anyhow::Result<Frame> {
+        Ok(self[i].clone())
+    }
+}
+
+/// How frames are turned into a binned field.
+#[derive(Debug, Clone)]
+pub struct CollectSettings {
+    pub h: f64,
+    pub source: VelocitySource,
+    /// Developing flow (windows of 15 large diameters of travel) instead of one window.
+    pub developing: bool,
+    pub region: Option<[f64; 4]>,
+}
+
+/// The binned field and what was learnt about the run on the way.
+#[derive(Debug, Clone)]
+pub struct Collected {
+    pub field: BinnedField,
+    /// The plough in every frame.
+    pub plough: Vec<PloughState>,
+    /// Grains in the first frame (plough and walls excluded).
+    pub grains: usize,
+    pub frames: usize,
+    /// Number of samples binned.
+    pub samples: u64,
+    pub warnings: Vec<String>,
+}
+
+/// Frames read per batch per thread: bounded memory, enough work to share.
+const FRAMES_PER_THREAD: usize = 4;
+
+/// Reads every frame of `src`, samples and bins them.
+pub fn collect(
+    src: &dyn FrameSource,
+    scene: &Scene,
+    cs: &CollectSettings,
+) -> anyhow::Result<Collected> {
+    let n = src.len();
+    let pairs_needed = matches!(cs.source, VelocitySource::Displacement);
+    if n == 0 || (pairs_needed && n < 2) {
+        anyhow::bail!(
+            "{n} frame(s): eq. 4.1 needs at least two frames (or use --dump-velocities with one)"
+        );
+    }
+    let ss = SampleSettings::from_scene(scene, cs.source);
+    let time = |i: usize| src.timestep(i) as f64 * scene.dt;
+    let windows = window_plan(scene, cs, time(0), time(n - 1));
+    let first = src.read(0)?;
+    let depth = if ss.three_d {
+        first.sim_box.length(scene.plane.normal_axis())
+    } else {
+        1.0
+    };
+    let settings = BinSettings {
+        h: cs.h,
+        windows,
+        region: cs.region,
+        depth,
+    };
+    let grains = (0..first.len())
+        .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
+        .count();
+    let bar = crate::progress::bar(n as u64, "frames");
+    let batch = FRAMES_PER_THREAD * rayon::current_num_threads();
+    let mut binner = Binner::new(settings.clone());
+    let mut plough = vec![plough_state(&first, &ss)?];
+    let mut counts = (0u64, 0usize, 0usize);
+    let mut prev = first;
+    let mut start = 1;
+    if !pairs_needed {
+        let s = frame_samples(&prev, &ss)?;
+        counts = tally(counts, &s);
+        binner.add_pair(0, plough[0].t, &s.samples);
+    }
+    while start < n {
+        let end = (start + batch).min(n);
+        let frames: Vec<Frame> = (start..end)
+            .into_par_iter()
+            .map(|i| src.read(i))
+            .collect::<anyhow::Result<_>>()?;
+        for f in &frames {
+            plough.push(plough_state(f, &ss)?);
+        }
+        let (b, c) = (start..end)
+            .into_par_iter()
+            .map(|i| {
+                let f = &frames[i - start];
+                let s = if pairs_needed {
+                    let a = if i == start {
+                        &prev
+                    } else {
+                        &frames[i - start - 1]
+                    };
+                    pair_samples(a, f, &ss)?
+                } else {
+                    frame_samples(f, &ss)?
+                };
+                let mut b = Binner::new(settings.clone());
+                let t = s.samples.first().map_or(time(i), |x| x.t);
+                b.add_pair(i as u64, t, &s.samples);
+                Ok((b, tally((0, 0, 0), &s)))
+            })
+            .try_reduce(
+                || (Binner::new(settings.clone()), (0, 0, 0)),
+                |(a, x), (b, y)| Ok((a.merge(b), (x.0 + y.0, x.1 + y.1, x.2 + y.2))),
+            )
+            .map_err(|e: crate::kinematics::samples::SampleError| anyhow::anyhow!(e))?;
+        binner = binner.merge(b);
+        counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
+        prev = frames.into_iter().last().expect("a batch holds a frame");
+        bar.inc((end - start) as u64);
+        start = end;
+    }
+    bar.finish_and_clear();
+    let mut warnings = Vec::new();
+    if counts.1 > 0 {
+        warnings.push(format!(
+            "{} grain displacements between frames exceeded the grain's diameter: the dump interval is too long for eq. 4.1 (consider --dump-velocities)",
+            counts.1
+        ));
+    }
+    if counts.2 > 0 {
+        warnings.push(format!(
+            "{} grains had no partner in the next frame (lost or inserted atoms)",
+            counts.2
+        ));
+    }
+    warnings.extend(check_tip(&plough, scene, cs.h));
+    Ok(Collected {
+        field: binner.finish(),
+        plough,
+        grains,
+        frames: n,
+        samples: counts.0,
+        warnings,
+    })
+}
+
+fn tally(c: (u64, usize, usize), s: &Samples) -> (u64, usize, usize) {
+    (
+        c.0 + s.samples.len() as u64,
+        c.1 + s.long_jumps,
+        c.2 + s.unpaired,
+    )
+}
+
+/// One window, or windows of 15 large diameters of plough travel (paper §4.1).
+fn window_plan(scene: &Scene, cs: &CollectSettings, t0: f64, t1: f64) -> Windows {
+    let speed = scene.plough.speed;
+    if cs.developing && speed > 0.0 {
+        Windows::developing(t0, t1, 15.0 * scene.large_diameter() / speed)
+    } else {
+        Windows::steady(t0, t1)
+    }
+}
+
+/// Warnings when the tip strays from x0 + v_c t by more than h/2, or its height varies.
+fn check_tip(plough: &[PloughState], scene: &Scene, h: f64) -> Vec<String> {
+    let Some(p0) = plough.first() else {
+        return vec![];
+    };
+    let v = scene.plough.speed;
+    let mut worst = (0.0f64, p0.timestep);
+    let (mut ymin, mut ymax) = (p0.tip[1], p0.tip[1]);
+    for p in plough {
+        let dev = (p.tip[0] - p0.tip[0] - v * (p.t - p0.t)).abs();
+        if dev > worst.0 {
+            worst = (dev, p.timestep);
+        }
+        ymin = ymin.min(p.tip[1]);
+        ymax = ymax.max(p.tip[1]);
+    }
+    let mut w = Vec::new();
+    if worst.0 > 0.5 * h {
+        w.push(format!(
+            "the plough's tip strays from x0 + v_c t (v_c = {v}, plough.speed) by {:.4} at timestep {} (more than h/2 = {})",
+            worst.0,
+            worst.1,
+            0.5 * h
+        ));
+    }
+    if ymax - ymin > 0.5 * h {
+        w.push(format!(
+            "the plough's tip height varies by {:.4} over the run (more than h/2 = {})",
+            ymax - ymin,
+            0.5 * h
+        ));
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::samples::tests::frame;
+
+    /// A lattice in rigid translation plus simple shear, the plough moving at v_c: every node
+    /// holds the imposed velocity averaged over the same samples.
+    #[test]
+    fn lattice_in_translation_and_shear_bins_to_the_imposed_field() {
+        let mut scene = Scene::default();
+        scene.dt = 0.01;
+        scene.plough.speed = 1.0;
+        let (u0, shear) = (0.3, 0.2);
+        let lattice: Vec<[f64; 2]> = (0..20)
+            .flat_map(|i| (0..8).map(move |j| [2.0 + 0.25 * i as f64, 1.0 + 0.25 * j as f64]))
+            .collect();
+        let frames: Vec<Frame> = (0..6)
+            .map(|n| {
+                let t = n as f64 * 0.1;
+                let pos: Vec<[f64; 2]> = lattice
+                    .iter()
+                    .map(|p| [p[0] + (u0 + shear * p[1]) * t, p[1]])
+                    .collect();
+                frame(10 * n, &pos, &[[1.0 + t, 1.0], [0.9 + t, 1.2]])
+            })
+            .collect();
+        let cs = CollectSettings {
+            h: 0.5,
+            source: VelocitySource::Displacement,
+            developing: false,
+            region: None,
+        };
+        let c = collect(&frames, &scene, &cs).unwrap();
+        assert_eq!((c.frames, c.grains, c.samples), (6, 160, 800));
+        assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+        let w = &c.field.windows[0];
+        assert_eq!(w.samples_in_time, 5);
+        let mut checked = 0;
+        for k in 0..c.field.grid.len() {
+            if w.count[k] == 0 {
+                continue;
+            }
+            // Each lattice row keeps its y, so a node's mean shear velocity is that of the
+            // rows in its cell; rows sit at y = 1 + 0.25 j, tip at y = 1.
+            let (ix, iy) = c.field.grid.coords(k);
+            let yc = c.field.grid.y(iy);
+            let rows: Vec<f64> = (0..8)
+                .map(|j| 0.25 * j as f64)
+                .filter(|y| crate::grid::node_index(*y, 0.5) == crate::grid::node_index(yc, 0.5))
+                .collect();
+            let expect = u0 + shear * (1.0 + rows.iter().sum::<f64>() / rows.len() as f64) - 1.0;
+            assert!(
+                (w.vx[k] - expect).abs() < 1e-12,
+                "node ({ix},{iy}): {} vs {expect}",
+                w.vx[k]
+            );
+            assert!(w.vy[k].abs() < 1e-12);
+            checked += 1;
+        }
+        assert!(checked > 10);
+    }
+
+    #[test]
+    fn a_plough_that_strays_from_its_speed_is_reported() {
+        let mut scene = Scene::default();
+        scene.dt = 0.01;
+        scene.plough.speed = 5.0;
+        let frames: Vec<Frame> = (0..3)
+            .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0 + 0.1 * n as f64, 1.0]]))
+            .collect();
+        let cs = CollectSettings {
+            h: 0.5,
+            source: VelocitySource::Displacement,
+            developing: false,
+            region: None,
+        };
+        let c = collect(&frames, &scene, &cs).unwrap();
+        assert!(
+            c.warnings.iter().any(|w| w.contains("strays")),
+            "{:?}",
+            c.warnings
+        );
+    }
+}
