@@ -233,8 +233,10 @@ mod tests {
     /// holds the imposed velocity averaged over the same samples.
     #[test]
     fn lattice_in_translation_and_shear_bins_to_the_imposed_field() {
-        let mut scene = Scene::default();
-        scene.dt = 0.01;
+        let mut scene = Scene {
+            dt: 0.01,
+            ..Scene::default()
+        };
         scene.plough.speed = 1.0;
         let (u0, shear) = (0.3, 0.2);
         let lattice: Vec<[f64; 2]> = (0..20)
@@ -288,8 +290,10 @@ mod tests {
 
     #[test]
     fn a_plough_that_strays_from_its_speed_is_reported() {
-        let mut scene = Scene::default();
-        scene.dt = 0.01;
+        let mut scene = Scene {
+            dt: 0.01,
+            ..Scene::default()
+        };
         scene.plough.speed = 5.0;
         let frames: Vec<Frame> = (0..3)
             .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0 + 0.1 * n as f64, 1.0]]))
