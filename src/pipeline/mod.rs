@@ -3,3 +3,4 @@
 pub mod collect;
 
 pub use collect::{CollectSettings, Collected, FrameSource, collect};
+pub mod velocity_csv;
