@@ -84,7 +84,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             })
     };
     let (ix, iy) = (col("fx")?, col("fy")?);
-    let mut out = csv::Writer::from_writer(std::io::stdout().lock());
     let extra = [
         "fx_corrected",
         "fy_corrected",
@@ -92,7 +91,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "f_sur_t",
         "f_sw_t",
     ];
-    out.write_record(header.iter().chain(extra))?;
+    let mut rows = vec![
+        header
+            .iter()
+            .chain(extra)
+            .map(str::to_string)
+            .collect::<Vec<_>>(),
+    ];
     for (row, rec) in rdr.records().enumerate() {
         let line = row + 2;
         let rec = rec.with_context(|| format!("{path}: line {line}"))?;
