@@ -1,6 +1,7 @@
 //! `espm`: forces on a plough in a granular bed by the extended strain path method
 //! (Sonar, Modi & Sharma, J. Fluid Mech. 2019). See `ARCHITECTURE.md` for the stages.
 
+pub mod atomic_write;
 pub mod cli;
 pub mod corrections;
 pub mod dem;
@@ -8,5 +9,6 @@ pub mod dump;
 pub mod grid;
 pub mod kinematics;
 pub mod pipeline;
+pub mod plot;
 pub mod progress;
 pub mod scene;
