@@ -8,3 +8,4 @@ pub mod grid;
 pub mod kinematics;
 pub mod progress;
 pub mod scene;
+pub mod smooth;

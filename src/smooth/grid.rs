@@ -1,0 +1,250 @@
+//! Smoothing a node field on the grid (DESIGN §4.3): R's `smooth.spline` with the given
+//! `spar`, R's default knots and no weights, first along each row (in X), then along each
+//! column (in Y) of the row-smoothed field. Each contiguous run of valid nodes of at least
+//! four nodes is fitted on its own, on the nodes' coordinates, and its nodes take the fitted
+//! values; gaps are never bridged, shorter runs and invalid nodes keep their values.
+//!
+//! Input and output: row-major fields (`iy * nx + ix`), any unit; the mask is unchanged.
+
+use rayon::prelude::*;
+
+use super::{Axis, SmoothingSpline, SplineError};
+use crate::grid::Grid;
+
+/// Fewest nodes in a run that is smoothed (R needs four distinct x).
+pub const MIN_RUN: usize = 4;
+
+/// The field `f` smoothed along rows, then columns, run by run (see the module docs);
+/// `spar = None` returns `f` unchanged.
+///
+/// Errors name the line and run: a non-finite value at a valid node, or a run whose spline
+/// cannot be fitted. Where R would warn and return the run's mean (spar ≥ 0.5 and a system
+/// that cannot be factored), this is an error too, so that no run is flattened silently.
+pub fn smooth_field(
+    grid: &Grid,
+    f: &[f64],
+    valid: &[bool],
+    spar: Option<f64>,
+) -> Result<Vec<f64>, SplineError> {
+    for (what, found) in [("field", f.len()), ("mask", valid.len())] {
+        if found != grid.len() {
+            return Err(SplineError::GridSize {
+                what,
+                expected: grid.len(),
+                found,
+            });
+        }
+    }
+    let Some(spar) = spar else {
+        return Ok(f.to_vec());
+    };
+    let (nx, ny) = (grid.nx, grid.ny);
+    let mut out = f.to_vec();
+    if nx == 0 || ny == 0 {
+        return Ok(out);
+    }
+    let xs: Vec<f64> = (0..nx).map(|ix| grid.x(ix)).collect();
+    let ys: Vec<f64> = (0..ny).map(|iy| grid.y(iy)).collect();
+    out.par_chunks_mut(nx)
+        .zip(valid.par_chunks(nx))
+        .enumerate()
+        .try_for_each(|(iy, (row, ok))| {
+            smooth_line(row, ok, &xs, spar).map_err(|e| e.at(Axis::Row, iy))
+        })?;
+    let columns: Vec<Vec<f64>> = (0..nx)
+        .into_par_iter()
+        .map(|ix| {
+            let mut column: Vec<f64> = (0..ny).map(|iy| out[iy * nx + ix]).collect();
+            let ok: Vec<bool> = (0..ny).map(|iy| valid[iy * nx + ix]).collect();
+            smooth_line(&mut column, &ok, &ys, spar).map_err(|e| e.at(Axis::Column, ix))?;
+            Ok(column)
+        })
+        .collect::<Result<_, SplineError>>()?;
+    for (ix, column) in columns.iter().enumerate() {
+        for (iy, &v) in column.iter().enumerate() {
+            out[iy * nx + ix] = v;
+        }
+    }
+    Ok(out)
+}
+
+/// A failed run of a line: its node range and the fit's error.
+struct RunError {
+    start: usize,
+    end: usize,
+    source: SplineError,
+}
+
+impl RunError {
+    fn at(self, axis: Axis, line: usize) -> SplineError {
+        SplineError::Run {
+            axis,
+            line,
+            start: self.start,
+            end: self.end,
+            source: Box::new(self.source),
+        }
+    }
+}
+
+/// Smooths one line in place: each run of at least [`MIN_RUN`] valid nodes is replaced by its
+/// fitted values, fitted on the node coordinates `coord`.
+fn smooth_line(
+    values: &mut [f64],
+    valid: &[bool],
+    coord: &[f64],
+    spar: f64,
+) -> Result<(), RunError> {
+    for (start, end) in runs(valid) {
+        if end - start < MIN_RUN {
+            continue;
+        }
+        let fail = |source| RunError { start, end, source };
+        let fit = SmoothingSpline::fit(&coord[start..end], &values[start..end], None, spar, false)
+            .map_err(fail)?;
+        if let Some(super::SplineWarning::SparTooLarge { spar, pivot }) = fit.warning() {
+            return Err(fail(SplineError::SparTooLarge {
+                spar: *spar,
+                pivot: *pivot,
+            }));
+        }
+        values[start..end].copy_from_slice(fit.fitted());
+    }
+    Ok(())
+}
+
+/// The maximal runs `[start, end)` of `true` in `valid`.
+fn runs(valid: &[bool]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, &ok) in valid.iter().chain(std::iter::once(&false)).enumerate() {
+        match (ok, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push((s, i));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(nx: usize, ny: usize) -> Grid {
+        Grid {
+            h: 0.5,
+            i0: -3,
+            j0: 0,
+            nx,
+            ny,
+        }
+    }
+
+    fn wiggle(k: usize) -> f64 {
+        let k = k as f64;
+        (0.37 * k).sin() + 0.3 * (1.7 * k).cos()
+    }
+
+    #[test]
+    fn runs_are_maximal() {
+        let v = [true, true, false, true, false, false, true, true, true];
+        assert_eq!(runs(&v), vec![(0, 2), (3, 4), (6, 9)]);
+        assert!(runs(&[false, false]).is_empty());
+    }
+
+    #[test]
+    fn no_spar_is_the_identity() {
+        let g = grid(7, 5);
+        let f: Vec<f64> = (0..g.len()).map(wiggle).collect();
+        let out = smooth_field(&g, &f, &vec![true; g.len()], None).unwrap();
+        assert_eq!(out, f);
+    }
+
+    #[test]
+    fn a_row_with_a_gap_is_fitted_run_by_run_and_short_runs_stay() {
+        let g = grid(20, 1);
+        let f: Vec<f64> = (0..20).map(wiggle).collect();
+        let mut valid = vec![true; 20];
+        valid[7] = false; // runs 0..7, 8..11 (3 nodes, kept), 12..20
+        valid[11] = false;
+        let out = smooth_field(&g, &f, &valid, Some(0.6)).unwrap();
+        let xs: Vec<f64> = (0..20).map(|i| g.x(i)).collect();
+        for (s, e) in [(0, 7), (12, 20)] {
+            let fit = SmoothingSpline::fit(&xs[s..e], &f[s..e], None, 0.6, false).unwrap();
+            assert_eq!(&out[s..e], fit.fitted());
+            assert_ne!(&out[s..e], &f[s..e]);
+        }
+        assert_eq!(&out[7..12], &f[7..12]);
+    }
+
+    #[test]
+    fn rows_then_columns() {
+        let g = grid(9, 6);
+        let f: Vec<f64> = (0..g.len()).map(wiggle).collect();
+        let valid = vec![true; g.len()];
+        let out = smooth_field(&g, &f, &valid, Some(0.5)).unwrap();
+        let mut rows = f.clone();
+        let xs: Vec<f64> = (0..9).map(|i| g.x(i)).collect();
+        let ys: Vec<f64> = (0..6).map(|j| g.y(j)).collect();
+        for iy in 0..6 {
+            let fit = SmoothingSpline::fit(&xs, &f[iy * 9..iy * 9 + 9], None, 0.5, false).unwrap();
+            rows[iy * 9..iy * 9 + 9].copy_from_slice(fit.fitted());
+        }
+        for ix in 0..9 {
+            let col: Vec<f64> = (0..6).map(|iy| rows[iy * 9 + ix]).collect();
+            let fit = SmoothingSpline::fit(&ys, &col, None, 0.5, false).unwrap();
+            for iy in 0..6 {
+                assert_eq!(out[iy * 9 + ix], fit.fitted()[iy]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_linear_field_is_reproduced() {
+        let g = grid(40, 12);
+        let f: Vec<f64> = (0..g.len())
+            .map(|k| {
+                let (ix, iy) = g.coords(k);
+                1.5 - 0.25 * g.x(ix) + 2.0 * g.y(iy)
+            })
+            .collect();
+        let mut valid = vec![true; g.len()];
+        for k in [5, 17, 60, 61, 200, 333, 334, 335] {
+            valid[k] = false;
+        }
+        let out = smooth_field(&g, &f, &valid, Some(0.6)).unwrap();
+        for (k, (o, v)) in out.iter().zip(&f).enumerate() {
+            assert!(
+                (o - v).abs() <= 1e-10 * v.abs().max(1.0),
+                "node {k}: {o} vs {v}"
+            );
+        }
+    }
+
+    #[test]
+    fn errors_name_the_line_and_run() {
+        let g = grid(10, 2);
+        let mut f: Vec<f64> = (0..20).map(wiggle).collect();
+        f[13] = f64::NAN;
+        let err = smooth_field(&g, &f, &[true; 20], Some(0.6)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                SplineError::Run {
+                    axis: Axis::Row,
+                    line: 1,
+                    start: 0,
+                    end: 10,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        let err = smooth_field(&g, &f[..19], &[true; 20], Some(0.6)).unwrap_err();
+        assert!(matches!(err, SplineError::GridSize { what: "field", .. }));
+    }
+}
