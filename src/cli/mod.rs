@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod pipeline;
+pub mod spline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -15,11 +16,15 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
+    Spline(spline::Args),
+}
 
 /// Runs the command line's request.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Spline(args)) => spline::run(args),
     }
 }

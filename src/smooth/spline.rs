@@ -397,6 +397,10 @@ mod tests {
         assert_eq!(fit.predict(-3.0, 2), 0.0);
     }
 
+    /// R 4.2.2 on x = 0..19, y = sin(x/3): spar 1.5 fits (df 2.0000079977285252, y[1]
+    /// 0.797_758_107_741_770_8), and so does spar 2, ill-conditioned (df 2.00047); spar 3
+    /// warns "smoothing parameter value too large" and returns the mean; spar −5 stops with
+    /// "smoothing parameter value too small".
     #[test]
     fn spar_far_too_small_or_large_is_handled_as_r_does() {
         let x: Vec<f64> = (0..20).map(f64::from).collect();
@@ -405,11 +409,25 @@ mod tests {
             SmoothingSpline::fit(&x, &y, None, f64::NAN, false),
             Err(SplineError::BadSpar { .. })
         ));
-        let fit = SmoothingSpline::fit(&x, &y, None, 4.0, false).unwrap();
-        if let Some(SplineWarning::SparTooLarge { .. }) = fit.warning() {
-            let mean = y.iter().sum::<f64>() / 20.0;
-            assert!(fit.fitted().iter().all(|&f| (f - mean).abs() < 1e-15));
-            assert_eq!(fit.df(), 1.0);
-        }
+        let fit = SmoothingSpline::fit(&x, &y, None, 1.5, false).unwrap();
+        assert!(fit.warning().is_none());
+        assert!((fit.df() - 2.000_007_997_728_525).abs() < 1e-6);
+        assert!((fit.fitted()[0] - 0.797_758_107_741_770_8).abs() < 1e-6);
+        // At spar 2 the system is barely factorable (R: df 2.00047); it must still fit.
+        let fit = SmoothingSpline::fit(&x, &y, None, 2.0, false).unwrap();
+        assert!(fit.warning().is_none() && (fit.df() - 2.0).abs() < 1e-3);
+        let fit = SmoothingSpline::fit(&x, &y, None, 3.0, false).unwrap();
+        assert!(matches!(
+            fit.warning(),
+            Some(SplineWarning::SparTooLarge { .. })
+        ));
+        let mean = 0.001439998;
+        assert!(fit.fitted().iter().all(|&f| (f - mean).abs() < 1e-9));
+        assert!((fit.predict(7.5, 0) - fit.fitted()[0]).abs() < 1e-15);
+        assert_eq!(fit.df(), 1.0);
+        assert!(matches!(
+            SmoothingSpline::fit(&x, &y, None, -5.0, false),
+            Err(SplineError::NotPositiveDefinite { .. })
+        ));
     }
 }
