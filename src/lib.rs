@@ -12,3 +12,4 @@ pub mod pipeline;
 pub mod plot;
 pub mod progress;
 pub mod scene;
+pub mod smooth;

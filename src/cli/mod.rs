@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod correct;
 pub mod pipeline;
+pub mod spline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -19,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
     Correct(correct::Args),
+    /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
+    Spline(spline::Args),
 }
 
 /// Runs the command line's request.
@@ -26,5 +29,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Spline(args)) => spline::run(args),
     }
 }
