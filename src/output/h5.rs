@@ -1,0 +1,206 @@
+//! `fields.h5`: a [`FieldSet`] as HDF5 (through the system libhdf5).
+//!
+//! Layout (every array row-major with shape (ny, nx): element `[iy, ix]` is the node at
+//! X = X0 + ix·h, Y = Y0 + iy·h, the same order as the in-memory fields):
+//!
+//! | object | type | contents |
+//! | --- | --- | --- |
+//! | `/` attributes | | `X0`, `Y0` (node (0, 0)), `h` (float64); `i0`, `j0` (int64: X0 = i0·h, Y0 = j0·h); `nx`, `ny` (uint64); `layout` (text); `fields`, `masks` (text: the names, comma-separated, in order) |
+//! | `/<field>` | float64 (ny, nx) | the field, NaN outside its mask; attribute `mask` names the mask |
+//! | `/masks/<mask>` | uint8 (ny, nx) | 1 where the mask holds, else 0 |
+//! | `/settings` attributes | float64 or UTF-8 text | the run's settings |
+//!
+//! In Python: `f = h5py.File("fields.h5"); f["Dxx"][iy, ix]`, `f.attrs["h"]`,
+//! `f["settings"].attrs["spar"]`. The file obeys the writing rules of [`crate::output`].
+
+use super::{Attr, Field, FieldSet, Mask, OutputError, write_atomically};
+use crate::grid::Grid;
+use hdf5_metno as hdf5;
+use hdf5_metno::types::{TypeDescriptor, VarLenUnicode};
+use std::path::Path;
+
+/// Text of the root attribute `layout`.
+pub const LAYOUT: &str = "row-major (ny, nx): [iy, ix] is the node at X = X0 + ix*h, Y = Y0 + iy*h";
+
+/// Writes `set` to `path` (normally `OUT/fields.h5`).
+pub fn write_h5(set: &FieldSet, path: &Path) -> Result<(), OutputError> {
+    set.check()?;
+    write_atomically(path, |tmp| {
+        write_file(set, tmp).map_err(|source| OutputError::Hdf5 {
+            path: path.to_path_buf(),
+            source,
+        })
+    })
+}
+
+fn write_file(set: &FieldSet, path: &Path) -> hdf5::Result<()> {
+    let file = hdf5::File::create(path)?;
+    write_grid(&file, &set.grid)?;
+    let names = |v: Vec<&str>| v.join(",");
+    write_text(&file, "layout", LAYOUT)?;
+    write_text(&file, "fields", &names(set.field_names()))?;
+    write_text(
+        &file,
+        "masks",
+        &names(set.masks.iter().map(|m| m.name.as_str()).collect()),
+    )?;
+    let shape = (set.grid.ny, set.grid.nx);
+    for field in &set.fields {
+        let ds = file
+            .new_dataset::<f64>()
+            .shape(shape)
+            .create(field.name.as_str())?;
+        ds.write_raw(&set.written_values(field))?;
+        write_text(&ds, "mask", &field.mask)?;
+    }
+    let masks = file.create_group("masks")?;
+    for mask in &set.masks {
+        let bytes: Vec<u8> = mask.valid.iter().map(|&v| u8::from(v)).collect();
+        let ds = masks
+            .new_dataset::<u8>()
+            .shape(shape)
+            .create(mask.name.as_str())?;
+        ds.write_raw(&bytes)?;
+    }
+    let settings = file.create_group("settings")?;
+    for (name, value) in &set.attrs {
+        match value {
+            Attr::Number(x) => write_number(&settings, name, *x)?,
+            Attr::Text(s) => write_text(&settings, name, s)?,
+        }
+    }
+    file.close()
+}
+
+fn write_grid(file: &hdf5::File, g: &Grid) -> hdf5::Result<()> {
+    write_number(file, "X0", g.i0 as f64 * g.h)?;
+    write_number(file, "Y0", g.j0 as f64 * g.h)?;
+    write_number(file, "h", g.h)?;
+    file.new_attr::<i64>().create("i0")?.write_scalar(&g.i0)?;
+    file.new_attr::<i64>().create("j0")?.write_scalar(&g.j0)?;
+    file.new_attr::<u64>()
+        .create("nx")?
+        .write_scalar(&(g.nx as u64))?;
+    file.new_attr::<u64>()
+        .create("ny")?
+        .write_scalar(&(g.ny as u64))
+}
+
+fn write_number(loc: &hdf5::Location, name: &str, x: f64) -> hdf5::Result<()> {
+    loc.new_attr::<f64>().create(name)?.write_scalar(&x)
+}
+
+fn write_text(loc: &hdf5::Location, name: &str, s: &str) -> hdf5::Result<()> {
+    let s: VarLenUnicode = s
+        .parse()
+        .map_err(|e| hdf5::Error::from(format!("attribute `{name}`: {e}")))?;
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)?
+        .write_scalar(&s)
+}
+
+/// Reads a `fields.h5` written by [`write_h5`] back into a [`FieldSet`].
+pub fn read_h5(path: &Path) -> Result<FieldSet, OutputError> {
+    let hdf5_err = |source| OutputError::Hdf5 {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = hdf5::File::open(path).map_err(hdf5_err)?;
+    let grid = read_grid(&file).map_err(hdf5_err)?;
+    let mut set = FieldSet::new(grid);
+    let masks = file.group("masks").map_err(hdf5_err)?;
+    for name in list(&read_text(&file, "masks").map_err(hdf5_err)?) {
+        let bytes = read_array::<u8>(&masks, name, grid).map_err(hdf5_err)?;
+        set.masks.push(Mask {
+            name: name.to_string(),
+            valid: mask_bits(&bytes, name, path)?,
+        });
+    }
+    for name in list(&read_text(&file, "fields").map_err(hdf5_err)?) {
+        let values = read_array::<f64>(&file, name, grid).map_err(hdf5_err)?;
+        let ds = file.dataset(name).map_err(hdf5_err)?;
+        let mask = read_text(&ds, "mask").map_err(hdf5_err)?;
+        set.fields.push(Field {
+            name: name.to_string(),
+            values,
+            mask,
+        });
+    }
+    let settings = file.group("settings").map_err(hdf5_err)?;
+    set.attrs = read_settings(&settings).map_err(hdf5_err)?;
+    Ok(set)
+}
+
+/// The names of a comma-separated list (none for an empty text).
+fn list(s: &str) -> impl Iterator<Item = &str> {
+    s.split(',').filter(|n| !n.is_empty())
+}
+
+fn read_grid(file: &hdf5::File) -> hdf5::Result<Grid> {
+    let size = |name: &str| -> hdf5::Result<usize> {
+        let n: u64 = file.attr(name)?.read_scalar()?;
+        usize::try_from(n).map_err(|_| hdf5::Error::from(format!("attribute `{name}` = {n}")))
+    };
+    Ok(Grid {
+        h: file.attr("h")?.read_scalar()?,
+        i0: file.attr("i0")?.read_scalar()?,
+        j0: file.attr("j0")?.read_scalar()?,
+        nx: size("nx")?,
+        ny: size("ny")?,
+    })
+}
+
+fn read_text(loc: &hdf5::Location, name: &str) -> hdf5::Result<String> {
+    let s: VarLenUnicode = loc.attr(name)?.read_scalar()?;
+    Ok(s.as_str().to_string())
+}
+
+/// A dataset of `group` that must have the grid's shape (ny, nx).
+fn read_array<T: hdf5::H5Type>(group: &hdf5::Group, name: &str, g: Grid) -> hdf5::Result<Vec<T>> {
+    let ds = group.dataset(name)?;
+    let shape = ds.shape();
+    if shape != [g.ny, g.nx] {
+        return Err(format!(
+            "dataset `{name}` has shape {shape:?}, the grid is ({}, {})",
+            g.ny, g.nx
+        )
+        .into());
+    }
+    ds.read_raw()
+}
+
+fn mask_bits(bytes: &[u8], name: &str, path: &Path) -> Result<Vec<bool>, OutputError> {
+    bytes
+        .iter()
+        .map(|&b| match b {
+            0 => Ok(false),
+            1 => Ok(true),
+            _ => Err(OutputError::Format {
+                path: path.to_path_buf(),
+                message: format!("mask `{name}` holds {b}, not 0 or 1"),
+            }),
+        })
+        .collect()
+}
+
+fn read_settings(group: &hdf5::Group) -> hdf5::Result<Vec<(String, Attr)>> {
+    group
+        .attr_names()?
+        .into_iter()
+        .map(|name| {
+            let attr = group.attr(&name)?;
+            let value = match attr.dtype()?.to_descriptor()? {
+                TypeDescriptor::Float(_) => Attr::Number(attr.read_scalar()?),
+                TypeDescriptor::VarLenUnicode => {
+                    Attr::Text(attr.read_scalar::<VarLenUnicode>()?.as_str().to_string())
+                }
+                other => {
+                    return Err(
+                        format!("setting `{name}` has type {other}, not float64 or text").into(),
+                    );
+                }
+            };
+            Ok((name, value))
+        })
+        .collect()
+}

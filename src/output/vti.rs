@@ -1,0 +1,121 @@
+//! `fields.vti`: a [`FieldSet`] as VTK XML ImageData (ParaView: File ▸ Open).
+//!
+//! One piece with `WholeExtent = "0 nx−1 0 ny−1 0 0"`, `Origin = "X0 Y0 0"` (node (0, 0)) and
+//! `Spacing = "h h h"`; VTK's point order (X fastest) is the fields' row-major order. Every
+//! field is a `Float64` point array, NaN outside its mask (ParaView shows NaN in its "NaN
+//! colour" and thresholds ignore it); every mask is a `UInt8` point array (1 valid, 0 not),
+//! e.g. `valid`. Arrays are inline `format="binary"`: base64 of one stream holding a UInt64
+//! little-endian byte count and then the little-endian values, as VTK writes uncompressed
+//! data (`header_type="UInt64"`, `byte_order="LittleEndian"`). Binary keeps NaN exact, which
+//! VTK's ASCII reader does not parse. Settings are not written here (they are in
+//! `fields.h5`). The file obeys the writing rules of [`crate::output`].
+
+use super::{FieldSet, OutputError, write_bytes_atomically};
+use std::fmt::Write;
+use std::path::Path;
+
+/// Writes `set` to `path` (normally `OUT/fields.vti`).
+pub fn write_vti(set: &FieldSet, path: &Path) -> Result<(), OutputError> {
+    set.check()?;
+    write_bytes_atomically(path, vti_text(set).as_bytes())
+}
+
+/// The XML text of the file.
+pub fn vti_text(set: &FieldSet) -> String {
+    let g = set.grid;
+    let extent = format!(
+        "0 {} 0 {} 0 0",
+        g.nx.saturating_sub(1),
+        g.ny.saturating_sub(1)
+    );
+    let (x0, y0) = (g.i0 as f64 * g.h, g.j0 as f64 * g.h);
+    let mut s = String::new();
+    s.push_str("<?xml version=\"1.0\"?>\n");
+    s.push_str(
+        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" \
+         header_type=\"UInt64\">\n",
+    );
+    let _ = writeln!(
+        s,
+        "  <ImageData WholeExtent=\"{extent}\" Origin=\"{x0:?} {y0:?} 0\" Spacing=\"{h:?} {h:?} {h:?}\">",
+        h = g.h
+    );
+    let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
+    match set.fields.first() {
+        Some(f) => {
+            let _ = writeln!(s, "      <PointData Scalars=\"{}\">", f.name);
+        }
+        None => s.push_str("      <PointData>\n"),
+    }
+    for f in &set.fields {
+        let bytes: Vec<u8> = set
+            .written_values(f)
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        push_array(&mut s, "Float64", &f.name, &bytes);
+    }
+    for m in &set.masks {
+        let bytes: Vec<u8> = m.valid.iter().map(|&v| u8::from(v)).collect();
+        push_array(&mut s, "UInt8", &m.name, &bytes);
+    }
+    s.push_str("      </PointData>\n      <CellData>\n      </CellData>\n");
+    s.push_str("    </Piece>\n  </ImageData>\n</VTKFile>\n");
+    s
+}
+
+/// One inline binary `DataArray` of `data` (already little-endian bytes).
+fn push_array(s: &mut String, ty: &str, name: &str, data: &[u8]) {
+    let mut stream = (data.len() as u64).to_le_bytes().to_vec();
+    stream.extend_from_slice(data);
+    let _ = writeln!(
+        s,
+        "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"1\" \
+         format=\"binary\">\n          {}\n        </DataArray>",
+        base64(&stream)
+    );
+}
+
+/// Standard base64 (RFC 4648, with `=` padding).
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= chunk.len() {
+                out.push(ALPHABET[((n >> (18 - 6 * i)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc_4648_test_vectors() {
+        let cases = [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ];
+        for (plain, coded) in cases {
+            assert_eq!(base64(plain.as_bytes()), coded, "{plain:?}");
+        }
+        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+    }
+}
