@@ -41,7 +41,7 @@ pub struct GridsDiffer {
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
     #[error(transparent)]
-    Grids(#[from] GridsDiffer),
+    Grids(Box<GridsDiffer>),
     #[error("{path}: {source}")]
     Field { path: PathBuf, source: OutputError },
     #[error("comparing needs at least two runs, got {0}")]
@@ -94,13 +94,12 @@ pub fn compare(
     }
     for (path, set) in rest {
         if set.grid != first.grid {
-            return Err(GridsDiffer {
+            return Err(CompareError::Grids(Box::new(GridsDiffer {
                 a: path_a.clone(),
                 grid_a: first.grid,
                 b: path.clone(),
                 grid_b: set.grid,
-            }
-            .into());
+            })));
         }
     }
     let nodes: Vec<usize> = match row {

@@ -1,0 +1,526 @@
+//! Field files read back: fields.h5 by hdf5_metno (and h5dump, h5py when present),
+//! fields.vti by a small parser here (and ParaView's pvpython when present), the profile
+//! CSV, the refusal of non-finite values, and `espm-post compare`.
+
+use espm::grid::Grid;
+use espm::kinematics::diff::EdgeOrder;
+use espm::kinematics::fields::{VelocityField, kinematics};
+use espm::output::h5::{read_h5, write_h5};
+use espm::output::profile::write_profile;
+use espm::output::vti::write_vti;
+use espm::output::{Attr, FieldSet, OutputError};
+use hdf5_metno as hdf5;
+use hdf5_metno::types::VarLenUnicode;
+use std::path::Path;
+use std::process::Command;
+
+fn grid() -> Grid {
+    Grid {
+        h: 0.5,
+        i0: -3,
+        j0: -1,
+        nx: 7,
+        ny: 4,
+    }
+}
+
+/// Two fields on two masks with distinct values everywhere (finite values under a false mask
+/// too, which must come out as NaN), and settings of both kinds.
+fn field_set() -> FieldSet {
+    let g = grid();
+    let n = g.len();
+    let valid: Vec<bool> = (0..n).map(|k| k % 5 != 2).collect();
+    let ahead: Vec<bool> = (0..n).map(|k| g.x(g.coords(k).0) > -1.0).collect();
+    let p: Vec<f64> = (0..n).map(|k| 0.1 * k as f64 - 1.0 / 3.0).collect();
+    let mut q: Vec<f64> = (0..n).map(|k| (k as f64).sqrt() * 1e-7).collect();
+    q[0] = f64::NAN; // outside `ahead`
+    FieldSet::new(g)
+        .with_mask("valid", valid)
+        .with_mask("ahead", ahead)
+        .with_field("Dxx", p, "valid")
+        .with_field("pressure", q, "ahead")
+        .with_attr("spar", 0.6)
+        .with_attr("edge", "second")
+        .with_attr("phi_deg", 25.0)
+}
+
+/// `a` and `b` are equal bit for bit (so NaN equals NaN).
+fn assert_bits(a: &[f64], b: &[f64], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths");
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert_eq!(x.to_bits(), y.to_bits(), "{what}[{k}]: {x} vs {y}");
+    }
+}
+
+#[test]
+fn fields_h5_reads_back_exactly_with_hdf5_metno() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.h5");
+    let set = field_set();
+    write_h5(&set, &path).unwrap();
+
+    let file = hdf5::File::open(&path).unwrap();
+    let attr = |name: &str| -> f64 { file.attr(name).unwrap().read_scalar().unwrap() };
+    assert_eq!(attr("X0"), -1.5);
+    assert_eq!(attr("Y0"), -0.5);
+    assert_eq!(attr("h"), 0.5);
+    let nx: u64 = file.attr("nx").unwrap().read_scalar().unwrap();
+    let ny: u64 = file.attr("ny").unwrap().read_scalar().unwrap();
+    assert_eq!((nx, ny), (7, 4));
+    for field in &set.fields {
+        let ds = file.dataset(&field.name).unwrap();
+        assert_eq!(ds.shape(), vec![4, 7], "{}: shape (ny, nx)", field.name);
+        let values: Vec<f64> = ds.read_raw().unwrap();
+        assert_bits(&values, &set.written_values(field), &field.name);
+        let mask: VarLenUnicode = ds.attr("mask").unwrap().read_scalar().unwrap();
+        assert_eq!(mask.as_str(), field.mask);
+        // Row-major: [iy, ix] is node (ix, iy).
+        let array = ds.read_2d::<f64>().unwrap();
+        let (ix, iy) = (4, 2);
+        let k = grid().index(ix, iy);
+        assert_eq!(
+            array[[iy, ix]].to_bits(),
+            set.written_values(field)[k].to_bits()
+        );
+    }
+    let q = file.dataset("pressure").unwrap().read_raw::<f64>().unwrap();
+    assert!(
+        q[0].is_nan() && q[grid().index(0, 1)].is_nan(),
+        "NaN outside `ahead`"
+    );
+    let valid: Vec<u8> = file.dataset("masks/valid").unwrap().read_raw().unwrap();
+    let want: Vec<u8> = set.masks[0].valid.iter().map(|&v| u8::from(v)).collect();
+    assert_eq!(valid, want);
+    let settings = file.group("settings").unwrap();
+    let spar: f64 = settings.attr("spar").unwrap().read_scalar().unwrap();
+    assert_eq!(spar, 0.6);
+    let edge: VarLenUnicode = settings.attr("edge").unwrap().read_scalar().unwrap();
+    assert_eq!(edge.as_str(), "second");
+}
+
+#[test]
+fn fields_h5_round_trips_through_read_h5() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.h5");
+    let set = field_set();
+    write_h5(&set, &path).unwrap();
+    let back = read_h5(&path).unwrap();
+    assert_eq!(back.grid, set.grid);
+    assert_eq!(back.masks, set.masks);
+    assert_eq!(back.field_names(), set.field_names());
+    for (a, b) in back.fields.iter().zip(&set.fields) {
+        assert_eq!(a.mask, b.mask);
+        assert_bits(&a.values, &set.written_values(b), &a.name);
+    }
+    let mut attrs = set.attrs.clone();
+    attrs.sort_by(|a, b| a.0.cmp(&b.0));
+    assert_eq!(back.attrs, attrs, "settings come back in name order");
+}
+
+#[test]
+fn h5dump_reads_fields_h5() {
+    if Command::new("h5dump").arg("--version").output().is_err() {
+        eprintln!("skipped: h5dump is not on PATH (Debian package hdf5-tools)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.h5");
+    write_h5(&field_set(), &path).unwrap();
+    let out = Command::new("h5dump").arg(&path).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "DATASET \"Dxx\"",
+        "DATASPACE  SIMPLE { ( 4, 7 ) / ( 4, 7 ) }",
+        "ATTRIBUTE \"spar\"",
+        "DATASET \"valid\"",
+        "(0,0): -0.333333, -0.233333, nan, -0.0333333",
+    ] {
+        assert!(
+            text.contains(needle),
+            "h5dump output lacks {needle:?}:\n{text}"
+        );
+    }
+}
+
+#[test]
+fn h5py_reads_fields_h5() {
+    let probe = Command::new("python3").args(["-c", "import h5py"]).output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        eprintln!("skipped: python3 with h5py is not available");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.h5");
+    let set = field_set();
+    write_h5(&set, &path).unwrap();
+    let script = r#"
+import sys, h5py, math
+f = h5py.File(sys.argv[1], "r")
+d = f["Dxx"]
+print(d.shape[0], d.shape[1], d.dtype)
+print(repr(float(d[2, 4])), math.isnan(d[0, 2]))
+print(f.attrs["X0"], f.attrs["Y0"], f.attrs["h"], f.attrs["layout"])
+print(f["settings"].attrs["spar"], f["settings"].attrs["edge"], int(f["masks/valid"][0, 2]))
+print(f["pressure"].attrs["mask"])
+"#;
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "4 7 float64");
+    let k = grid().index(4, 2);
+    let want = set.fields[0].values[k];
+    assert_eq!(lines[1], format!("{want:?} True"));
+    assert!(
+        lines[2].starts_with("-1.5 -0.5 0.5 row-major"),
+        "{}",
+        lines[2]
+    );
+    assert_eq!(lines[3], "0.6 second 0");
+    assert_eq!(lines[4], "ahead");
+}
+
+/// A parsed `fields.vti`: the ImageData attributes and the point arrays.
+struct Vti {
+    whole_extent: String,
+    origin: String,
+    spacing: String,
+    arrays: Vec<(String, String, Vec<u8>)>,
+}
+
+/// The value of attribute `name` in the tag text `tag`.
+fn xml_attr(tag: &str, name: &str) -> String {
+    let key = format!(" {name}=\"");
+    let start = tag
+        .find(&key)
+        .unwrap_or_else(|| panic!("no {name} in {tag}"))
+        + key.len();
+    tag[start..start + tag[start..].find('"').unwrap()].to_string()
+}
+
+fn base64_decode(s: &str) -> Vec<u8> {
+    let value = |c: u8| -> u32 {
+        match c {
+            b'A'..=b'Z' => u32::from(c - b'A'),
+            b'a'..=b'z' => u32::from(c - b'a') + 26,
+            b'0'..=b'9' => u32::from(c - b'0') + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => panic!("not base64: {c}"),
+        }
+    };
+    let s = s.trim().as_bytes();
+    assert_eq!(s.len() % 4, 0);
+    let mut out = Vec::new();
+    for chunk in s.chunks(4) {
+        let pad = chunk.iter().filter(|&&c| c == b'=').count();
+        let n = chunk[..4 - pad]
+            .iter()
+            .enumerate()
+            .fold(0u32, |n, (i, &c)| n | (value(c) << (18 - 6 * i)));
+        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
+    }
+    out
+}
+
+/// Parses the subset of VTK XML ImageData the writer uses, checking its structure.
+fn parse_vti(text: &str) -> Vti {
+    assert!(text.starts_with("<?xml version=\"1.0\"?>"));
+    let tag = |name: &str| -> &str {
+        let start = text
+            .find(&format!("<{name} "))
+            .unwrap_or_else(|| panic!("no <{name}>"));
+        &text[start..start + text[start..].find('>').unwrap()]
+    };
+    let file = tag("VTKFile");
+    assert_eq!(xml_attr(file, "type"), "ImageData");
+    assert_eq!(xml_attr(file, "byte_order"), "LittleEndian");
+    assert_eq!(xml_attr(file, "header_type"), "UInt64");
+    let image = tag("ImageData");
+    assert_eq!(
+        xml_attr(tag("Piece"), "Extent"),
+        xml_attr(image, "WholeExtent")
+    );
+    let mut arrays = Vec::new();
+    let mut rest = text;
+    while let Some(start) = rest.find("<DataArray ") {
+        let open_end = start + rest[start..].find('>').unwrap();
+        let open = &rest[start..open_end];
+        let close = open_end + rest[open_end..].find("</DataArray>").unwrap();
+        assert_eq!(xml_attr(open, "format"), "binary");
+        assert_eq!(xml_attr(open, "NumberOfComponents"), "1");
+        let stream = base64_decode(&rest[open_end + 1..close]);
+        let count = u64::from_le_bytes(stream[..8].try_into().unwrap()) as usize;
+        assert_eq!(count, stream.len() - 8, "header byte count");
+        arrays.push((
+            xml_attr(open, "Name"),
+            xml_attr(open, "type"),
+            stream[8..].to_vec(),
+        ));
+        rest = &rest[close..];
+    }
+    for closing in ["</PointData>", "</Piece>", "</ImageData>", "</VTKFile>"] {
+        assert!(text.contains(closing), "{closing} missing");
+    }
+    Vti {
+        whole_extent: xml_attr(image, "WholeExtent"),
+        origin: xml_attr(image, "Origin"),
+        spacing: xml_attr(image, "Spacing"),
+        arrays,
+    }
+}
+
+#[test]
+fn fields_vti_parses_back_to_the_same_grid_and_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.vti");
+    let set = field_set();
+    write_vti(&set, &path).unwrap();
+    let vti = parse_vti(&std::fs::read_to_string(&path).unwrap());
+    assert_eq!(vti.whole_extent, "0 6 0 3 0 0");
+    assert_eq!(vti.origin, "-1.5 -0.5 0");
+    assert_eq!(vti.spacing, "0.5 0.5 0.5");
+    let names: Vec<&str> = vti.arrays.iter().map(|a| a.0.as_str()).collect();
+    assert_eq!(names, ["Dxx", "pressure", "valid", "ahead"]);
+    for (field, (_, ty, bytes)) in set.fields.iter().zip(&vti.arrays) {
+        assert_eq!(ty, "Float64");
+        let values: Vec<f64> = bytes
+            .chunks(8)
+            .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        assert_bits(&values, &set.written_values(field), &field.name);
+    }
+    for (mask, (_, ty, bytes)) in set.masks.iter().zip(&vti.arrays[2..]) {
+        assert_eq!(ty, "UInt8");
+        let want: Vec<u8> = mask.valid.iter().map(|&v| u8::from(v)).collect();
+        assert_eq!(bytes, &want);
+    }
+}
+
+#[test]
+fn paraview_reads_fields_vti() {
+    if Command::new("pvpython").arg("--version").output().is_err() {
+        eprintln!("skipped: ParaView's pvpython is not on PATH");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.vti");
+    let set = field_set();
+    write_vti(&set, &path).unwrap();
+    let script = r#"
+import sys, math
+from vtkmodules.vtkIOXML import vtkXMLImageDataReader
+r = vtkXMLImageDataReader()
+r.SetFileName(sys.argv[1])
+r.Update()
+im = r.GetOutput()
+pd = im.GetPointData()
+print(*im.GetDimensions(), *im.GetOrigin(), *im.GetSpacing())
+print(*[pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())])
+d = pd.GetArray("Dxx")
+print(repr(d.GetValue(18)), math.isnan(d.GetValue(2)), pd.GetArray("valid").GetValue(2))
+x = im.GetPoint(18)
+print(x[0], x[1])
+"#;
+    let out = Command::new("pvpython")
+        .args(["-c", script])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("ERROR"), "{stderr}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "7 4 1 -1.5 -0.5 0.0 0.5 0.5 0.5");
+    assert_eq!(lines[1], "Dxx pressure valid ahead");
+    assert_eq!(lines[2], format!("{:?} True 0", set.fields[0].values[18]));
+    let (ix, iy) = grid().coords(18);
+    assert_eq!(lines[3], format!("{:?} {:?}", grid().x(ix), grid().y(iy)));
+}
+
+#[test]
+fn profile_csv_holds_every_field_along_the_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = field_set();
+    let path = write_profile(&set, 0.5, dir.path()).unwrap();
+    assert_eq!(path.file_name().unwrap(), "profile_y0.5.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), "X,Dxx,pressure,valid,ahead");
+    let iy = 2; // Y = (−1 + 2) h = 0.5
+    for (ix, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        let k = grid().index(ix, iy);
+        assert_eq!(cells[0].parse::<f64>().unwrap(), grid().x(ix));
+        for (c, field) in cells[1..3].iter().zip(&set.fields) {
+            let got: f64 = c.parse().unwrap();
+            assert_eq!(got.to_bits(), set.written_values(field)[k].to_bits());
+        }
+        assert_eq!(cells[3], if set.masks[0].valid[k] { "1" } else { "0" });
+        assert_eq!(cells[4], if set.masks[1].valid[k] { "1" } else { "0" });
+    }
+    assert_eq!(text.lines().count(), 1 + grid().nx);
+    let e = write_profile(&set, 0.7, dir.path()).unwrap_err();
+    assert!(matches!(e, OutputError::RowOffGrid { .. }), "{e}");
+    assert!(write_profile(&set, 9.0, dir.path()).is_err());
+}
+
+#[test]
+fn non_finite_values_inside_a_mask_are_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let h5 = dir.path().join("fields.h5");
+    let vti = dir.path().join("fields.vti");
+    write_h5(&field_set(), &h5).unwrap();
+    let before = std::fs::read(&h5).unwrap();
+    let mut bad = field_set();
+    bad.fields[1].values[10] = f64::NAN; // node 10 is ahead: inside the mask
+    let e = write_h5(&bad, &h5).unwrap_err();
+    assert!(e.to_string().contains("`pressure` at node (3, 1)"), "{e}");
+    assert!(matches!(
+        write_vti(&bad, &vti),
+        Err(OutputError::NonFinite { .. })
+    ));
+    assert!(write_profile(&bad, 0.0, dir.path()).is_err());
+    let mut bad = field_set();
+    bad.fields[1].values[0] = f64::INFINITY; // masked, but not NaN
+    assert!(matches!(
+        write_h5(&bad, &h5),
+        Err(OutputError::NonFinite { .. })
+    ));
+    assert_eq!(
+        std::fs::read(&h5).unwrap(),
+        before,
+        "the earlier file is untouched"
+    );
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["fields.h5"], "no temporary or partial file is left");
+}
+
+#[test]
+fn a_write_into_a_missing_directory_fails_with_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("no/such/dir/fields.vti");
+    let e = write_vti(&field_set(), &path).unwrap_err();
+    assert!(e.to_string().contains("no/such/dir"), "{e}");
+    assert!(write_h5(&field_set(), &dir.path().join("none/fields.h5")).is_err());
+}
+
+/// Kinematics of a simple shear of rate `rate` on a 12 × 8 grid, as a FieldSet.
+fn shear_set(rate: f64, h: f64) -> FieldSet {
+    let g = Grid {
+        h,
+        i0: 0,
+        j0: 0,
+        nx: 12,
+        ny: 8,
+    };
+    let n = g.len();
+    let valid: Vec<bool> = (0..n).map(|k| k != 40).collect();
+    let vx = (0..n).map(|k| rate * g.y(g.coords(k).1)).collect();
+    let w = VelocityField {
+        grid: g,
+        t: 0.0,
+        vx,
+        vy: vec![0.0; n],
+        valid,
+    };
+    let k = kinematics(&[w], 50.0, EdgeOrder::Second).unwrap().remove(0);
+    FieldSet::from(&k).with_attr("rate", rate)
+}
+
+#[test]
+fn kinematics_field_sets_carry_the_documented_names() {
+    let set = shear_set(1.0, 0.5);
+    assert_eq!(
+        set.field_names(),
+        [
+            "vx",
+            "vy",
+            "Lxx",
+            "Lxy",
+            "Lyx",
+            "Lyy",
+            "Dxx",
+            "Dxy",
+            "Dyy",
+            "Dnorm",
+            "dilatation",
+            "spin",
+            "Dnn",
+            "Dtt",
+            "Dnt",
+            "ax",
+            "ay"
+        ]
+    );
+    assert!(set.check().is_ok());
+    assert_eq!(set.attrs[0], ("t".to_string(), Attr::Number(0.0)));
+}
+
+fn espm_post(args: &[&Path]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_espm-post"))
+        .arg("compare")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn compare_prints_e_rel_between_two_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
+    write_h5(&shear_set(1.0, 0.5), &a).unwrap();
+    write_h5(&shear_set(3.0, 0.5), &b).unwrap();
+    let out = espm_post(&[&a, &b]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    // Dxy = 1/2 and 3/2 at every shared node: |f1 − f2| / |f1 + f2| = 1/2.
+    let line = text.lines().find(|l| l.starts_with("Dxy")).expect(&text);
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(cells[2..], ["0.500000", "0.500000"], "{text}");
+    let valid = shear_set(1.0, 0.5).masks[0]
+        .valid
+        .iter()
+        .filter(|&&v| v)
+        .count();
+    assert_eq!(cells[1], valid.to_string());
+    // Dxx vanishes in both runs: e_rel is undefined, and says so.
+    let line = text.lines().find(|l| l.starts_with("Dxx")).expect(&text);
+    assert!(line.contains("undefined"), "{text}");
+    assert!(text.contains(&a.display().to_string()), "{text}");
+}
+
+#[test]
+fn compare_refuses_different_grids_and_names_both_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
+    write_h5(&shear_set(1.0, 0.5), &a).unwrap();
+    write_h5(&shear_set(1.0, 0.25), &b).unwrap();
+    let out = espm_post(&[&a, &b]);
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("grids differ"), "{err}");
+    assert!(err.contains("a.h5") && err.contains("b.h5"), "{err}");
+    assert!(err.contains("h = 0.25"), "{err}");
+}
