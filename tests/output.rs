@@ -483,6 +483,43 @@ fn espm_post(args: &[&Path]) -> std::process::Output {
 }
 
 #[test]
+fn compare_along_a_row_and_for_chosen_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
+    write_h5(&shear_set(1.0, 0.5), &a).unwrap();
+    write_h5(&shear_set(2.0, 0.5), &b).unwrap();
+    let row = Path::new("--profile-y=1.5");
+    let field = Path::new("--field=vx,Dnt");
+    let out = espm_post(&[&a, &b, row, field]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("along the row Y = 1.5"), "{text}");
+    let fields: Vec<&str> = text.lines().skip(4).map(|l| &l[..3]).collect();
+    assert_eq!(fields, ["vx ", "Dnt"], "{text}");
+    // Row Y = 1.5 holds node 40 (ix = 4, iy = 3), which is masked: 11 shared nodes.
+    // Both fields scale with the rate: e_rel = |1 − 2| / |1 + 2| = 1/3.
+    for line in text.lines().skip(4) {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(cells[1..], ["11", "0.333333", "0.333333"], "{text}");
+    }
+    let out = espm_post(&[&a, &b, Path::new("--field=pressure")]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        !out.status.success() && err.contains("no field `pressure`"),
+        "{err}"
+    );
+    let junk = dir.path().join("junk.h5");
+    std::fs::write(&junk, b"not hdf5").unwrap();
+    let out = espm_post(&[&a, &junk]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!out.status.success() && err.contains("junk.h5"), "{err}");
+}
+
+#[test]
 fn compare_prints_e_rel_between_two_runs() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));

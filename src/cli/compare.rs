@@ -3,7 +3,6 @@
 
 use crate::output::compare::{Comparison, compare};
 use crate::output::h5::read_h5;
-use anyhow::Context;
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -11,7 +10,7 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Field files (`fields.h5`) of two or more runs on the same grid.
-    #[arg(required = true, num_args = 2..)]
+    #[arg(required = true, num_args = 2.., value_name = "FILE")]
     pub files: Vec<PathBuf>,
     /// Fields to compare, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "Dxx,Dyy,Dxy")]
@@ -27,10 +26,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let sets = args
         .files
         .iter()
-        .map(|path| {
-            let set = read_h5(path).with_context(|| format!("reading {}", path.display()))?;
-            Ok((path.clone(), set))
-        })
+        .map(|path| Ok((path.clone(), read_h5(path)?)))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let rows = compare(&sets, &args.field, args.profile_y)?;
     print!("{}", table(&args.files, &rows, args.profile_y));

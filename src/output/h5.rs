@@ -106,6 +106,17 @@ pub fn read_h5(path: &Path) -> Result<FieldSet, OutputError> {
         source,
     };
     let file = hdf5::File::open(path).map_err(hdf5_err)?;
+    if !file
+        .attr_names()
+        .map_err(hdf5_err)?
+        .iter()
+        .any(|n| n == "fields")
+    {
+        return Err(OutputError::Format {
+            path: path.to_path_buf(),
+            message: "not a field file of espm (no root attribute `fields`)".to_string(),
+        });
+    }
     let grid = read_grid(&file).map_err(hdf5_err)?;
     let mut set = FieldSet::new(grid);
     let masks = file.group("masks").map_err(hdf5_err)?;

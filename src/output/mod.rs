@@ -124,6 +124,8 @@ pub enum OutputError {
     BadAttr { name: String, message: String },
     #[error("no field `{field}` in the set (it holds: {present})")]
     UnknownField { field: String, present: String },
+    #[error("the grid has no nodes ({nx} × {ny})")]
+    EmptyGrid { nx: usize, ny: usize },
     #[error("no grid row at Y = {y} (rows from Y = {first} to {last})")]
     RowOffGrid { y: f64, first: f64, last: f64 },
 }
@@ -199,10 +201,16 @@ impl FieldSet {
             .collect()
     }
 
-    /// Checks the set against the rules of the module documentation: names unique and plain,
-    /// lengths equal to the grid's, masks present, values finite inside their masks, no ±∞,
-    /// numeric attributes finite and text attributes free of NUL.
+    /// Checks the set against the rules of the module documentation: a grid with nodes, names
+    /// unique and plain, lengths equal to the grid's, masks present, values finite inside
+    /// their masks, no ±∞, numeric attributes finite and text attributes free of NUL.
     pub fn check(&self) -> Result<(), OutputError> {
+        if self.grid.is_empty() {
+            return Err(OutputError::EmptyGrid {
+                nx: self.grid.nx,
+                ny: self.grid.ny,
+            });
+        }
         self.check_names()?;
         for m in &self.masks {
             self.check_len(&m.name, m.valid.len())?;
@@ -430,6 +438,12 @@ mod tests {
         assert!(matches!(e, Err(OutputError::BadAttr { .. })));
         let e = set().with_attr("x", "a\0b").check();
         assert!(matches!(e, Err(OutputError::BadAttr { .. })));
+        let mut s = set();
+        s.grid.ny = 0;
+        assert!(matches!(
+            s.check(),
+            Err(OutputError::EmptyGrid { nx: 3, ny: 0 })
+        ));
     }
 
     #[test]
