@@ -13,6 +13,15 @@ use hdf5_metno as hdf5;
 use hdf5_metno::types::VarLenUnicode;
 use std::path::Path;
 use std::process::Command;
+use std::sync::{Mutex, MutexGuard};
+
+/// Serialises the tests that write HDF5 files or start processes. A child started while
+/// another test thread has an HDF5 file open inherits its descriptor, and with it HDF5's
+/// lock on the file, so that a later open of that file fails with "unable to lock file".
+fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn grid() -> Grid {
     Grid {
@@ -54,6 +63,7 @@ fn assert_bits(a: &[f64], b: &[f64], what: &str) {
 
 #[test]
 fn fields_h5_reads_back_exactly_with_hdf5_metno() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fields.h5");
     let set = field_set();
@@ -100,6 +110,7 @@ fn fields_h5_reads_back_exactly_with_hdf5_metno() {
 
 #[test]
 fn fields_h5_round_trips_through_read_h5() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fields.h5");
     let set = field_set();
@@ -119,6 +130,7 @@ fn fields_h5_round_trips_through_read_h5() {
 
 #[test]
 fn h5dump_reads_fields_h5() {
+    let _serial = serial();
     if Command::new("h5dump").arg("--version").output().is_err() {
         eprintln!("skipped: h5dump is not on PATH (Debian package hdf5-tools)");
         return;
@@ -149,6 +161,7 @@ fn h5dump_reads_fields_h5() {
 
 #[test]
 fn h5py_reads_fields_h5() {
+    let _serial = serial();
     let probe = Command::new("python3").args(["-c", "import h5py"]).output();
     if !probe.is_ok_and(|o| o.status.success()) {
         eprintln!("skipped: python3 with h5py is not available");
@@ -312,6 +325,7 @@ fn fields_vti_parses_back_to_the_same_grid_and_values() {
 
 #[test]
 fn paraview_reads_fields_vti() {
+    let _serial = serial();
     if Command::new("pvpython").arg("--version").output().is_err() {
         eprintln!("skipped: ParaView's pvpython is not on PATH");
         return;
@@ -381,6 +395,7 @@ fn profile_csv_holds_every_field_along_the_row() {
 
 #[test]
 fn non_finite_values_inside_a_mask_are_refused_and_nothing_is_written() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let h5 = dir.path().join("fields.h5");
     let vti = dir.path().join("fields.vti");
@@ -415,6 +430,7 @@ fn non_finite_values_inside_a_mask_are_refused_and_nothing_is_written() {
 
 #[test]
 fn a_write_into_a_missing_directory_fails_with_the_path() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("no/such/dir/fields.vti");
     let e = write_vti(&field_set(), &path).unwrap_err();
@@ -484,6 +500,7 @@ fn espm_post(args: &[&Path]) -> std::process::Output {
 
 #[test]
 fn compare_along_a_row_and_for_chosen_fields() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
     write_h5(&shear_set(1.0, 0.5), &a).unwrap();
@@ -521,6 +538,7 @@ fn compare_along_a_row_and_for_chosen_fields() {
 
 #[test]
 fn compare_prints_e_rel_between_two_runs() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
     write_h5(&shear_set(1.0, 0.5), &a).unwrap();
@@ -550,6 +568,7 @@ fn compare_prints_e_rel_between_two_runs() {
 
 #[test]
 fn compare_refuses_different_grids_and_names_both_files() {
+    let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
     write_h5(&shear_set(1.0, 0.5), &a).unwrap();
