@@ -10,6 +10,7 @@ pub mod grid;
 pub mod kinematics;
 pub mod pipeline;
 pub mod plot;
+pub mod output;
 pub mod progress;
 pub mod scene;
 pub mod smooth;

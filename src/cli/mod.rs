@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod correct;
+pub mod compare;
 pub mod pipeline;
 pub mod spline;
 
@@ -22,6 +23,8 @@ pub enum Command {
     Correct(correct::Args),
     /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
     Spline(spline::Args),
+    /// e_rel (eq. 4.5) between the fields of runs on one grid.
+    Compare(compare::Args),
 }
 
 /// Runs the command line's request.
@@ -30,5 +33,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         None => pipeline::run(cli.pipeline),
         Some(Command::Correct(a)) => correct::run(a),
         Some(Command::Spline(args)) => spline::run(args),
+        Some(Command::Compare(args)) => compare::run(args),
     }
 }
