@@ -6,5 +6,6 @@ pub mod dem;
 pub mod dump;
 pub mod grid;
 pub mod kinematics;
+pub mod kinetics;
 pub mod progress;
 pub mod scene;

@@ -1,0 +1,325 @@
+//! Stress on the grid and the force of the grains on the plough's face (paper §5.3,
+//! eqs. 5.1, 5.8–5.11; DESIGN §3, §4.9, §5 `forces.json`).
+//!
+//! Inputs: p per node (stress units), the flowing mask, D̂, the rheology, the face and the
+//! height Y_top up to which the face carries grains. Outputs: σ = −p1 + k p D̂ at flowing
+//! nodes and −p1 at the other valid nodes ahead of the face (NaN elsewhere), and
+//! F = ∫ σ·n̂ ds with ds = dY / sin α, per unit width (force per length in 2D), with its
+//! normal and tangential parts F_N = n̂·F, F_T = t̂·F computed as vectors (not with the paper's
+//! shear sign of (5.10)), and the lab components F_x, F_y.
+//!
+//! In each row σ is extrapolated linearly in X to the face X_p(Y) = −Y cot α from the first
+//! two valid nodes ahead of it when both are in the same state (flowing or not), else the
+//! first node's σ is used. The rows 0 ≤ Y < Y_top and a zero traction at Y_top are integrated
+//! by the trapezoid rule; rows without a node within 2h of the face are bridged.
+
+use super::rheology::{Rheology, Stress, max_principal};
+use super::yield_region::{RowStart, YieldRegion};
+use super::{Face, KineticsError};
+use crate::kinematics::Kinematics;
+use serde::Serialize;
+use std::path::Path;
+
+/// σ on the grid: `[σxx, σxy, σyy]` per node; NaN where p is undefined.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StressField {
+    pub sxx: Vec<f64>,
+    pub sxy: Vec<f64>,
+    pub syy: Vec<f64>,
+}
+
+impl StressField {
+    fn at(&self, k: usize) -> Stress {
+        [self.sxx[k], self.sxy[k], self.syy[k]]
+    }
+}
+
+/// σ = −p1 + k p D̂ at flowing nodes, −p1 at the other nodes where p is defined; and the
+/// count of nodes with p > 0 whose largest principal stress is tensile.
+pub fn stress_field(
+    kin: &Kinematics,
+    rheology: &dyn Rheology,
+    p: &[f64],
+    flowing: &[bool],
+) -> (StressField, usize) {
+    let n = kin.grid.len();
+    let mut s = StressField {
+        sxx: vec![f64::NAN; n],
+        sxy: vec![f64::NAN; n],
+        syy: vec![f64::NAN; n],
+    };
+    let mut tensile = 0;
+    for k in 0..n {
+        if !p[k].is_finite() {
+            continue;
+        }
+        let dhat = flowing[k].then(|| {
+            let d = kin.dnorm[k];
+            [kin.dxx[k] / d, kin.dxy[k] / d, kin.dyy[k] / d]
+        });
+        let sigma = rheology.stress(p[k], dhat);
+        if p[k] > 0.0 && max_principal(sigma) > 1e-12 * p[k] {
+            tensile += 1;
+        }
+        [s.sxx[k], s.sxy[k], s.syy[k]] = sigma;
+    }
+    (s, tensile)
+}
+
+/// Force components per unit width (or × width): F_x, F_y, F_N = n̂·F, F_T = t̂·F.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ForceComponents {
+    pub fx: f64,
+    pub fy: f64,
+    #[serde(rename = "fn")]
+    pub f_n: f64,
+    #[serde(rename = "ft")]
+    pub f_t: f64,
+}
+
+impl ForceComponents {
+    fn from_vector(face: &Face, f: [f64; 2]) -> Self {
+        let (n, t) = (face.normal(), face.tangent());
+        ForceComponents {
+            fx: f[0],
+            fy: f[1],
+            f_n: n[0] * f[0] + n[1] * f[1],
+            f_t: t[0] * f[0] + t[1] * f[1],
+        }
+    }
+
+    fn scaled(self, w: f64) -> Self {
+        ForceComponents {
+            fx: self.fx * w,
+            fy: self.fy * w,
+            f_n: self.f_n * w,
+            f_t: self.f_t * w,
+        }
+    }
+}
+
+/// The force of the grains on the plough's face.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PloughForce {
+    /// Per unit width (force / length in 2D).
+    pub per_width: ForceComponents,
+    /// × the scene's `plough.width`.
+    pub total: ForceComponents,
+    pub width: f64,
+    /// Upper end of the integral: where the free surface meets the face, capped at the
+    /// blade's top.
+    pub y_top: f64,
+    /// The rows that entered the integral: (Y, traction σ·n̂ at the face).
+    pub face_traction: Vec<(f64, [f64; 2])>,
+}
+
+/// σ extrapolated to the face in row `iy` (DESIGN §4.9); `None` when the row has no valid
+/// node within 2h of the face.
+fn face_stress(
+    kin: &Kinematics,
+    face: &Face,
+    region: &YieldRegion,
+    stress: &StressField,
+    iy: usize,
+) -> Option<Stress> {
+    let g = &kin.grid;
+    let RowStart::Node { ix } = region.start[iy] else {
+        return None;
+    };
+    let k1 = g.index(ix, iy);
+    let s1 = stress.at(k1);
+    let second = (ix + 1..g.nx).find(|&i| kin.valid[g.index(i, iy)]);
+    let Some(i2) = second.filter(|&i| region.flowing[g.index(i, iy)] == region.flowing[k1]) else {
+        return Some(s1);
+    };
+    let s2 = stress.at(g.index(i2, iy));
+    let (x1, x2) = (g.x(ix), g.x(i2));
+    let w = (face.x_p(g.y(iy)) - x1) / (x2 - x1);
+    Some(std::array::from_fn(|c| s1[c] + w * (s2[c] - s1[c])))
+}
+
+/// F = ∫ σ·n̂ dY / sin α over 0 ≤ Y ≤ Y_top by the trapezoid rule (DESIGN §4.9).
+pub fn face_force(
+    kin: &Kinematics,
+    face: &Face,
+    region: &YieldRegion,
+    stress: &StressField,
+    y_top: f64,
+    width: f64,
+) -> Result<(PloughForce, Vec<String>), KineticsError> {
+    let g = &kin.grid;
+    let tol = 1e-9 * g.h;
+    let mut warnings = Vec::new();
+    let mut points: Vec<(f64, [f64; 2])> = Vec::new();
+    for iy in 0..g.ny {
+        let y = g.y(iy);
+        if y < -tol || y >= y_top - tol {
+            continue;
+        }
+        if let Some(s) = face_stress(kin, face, region, stress, iy) {
+            points.push((y, face.traction(s)));
+        }
+    }
+    if y_top <= tol {
+        warnings.push(format!(
+            "the free surface meets the face at Y = {y_top} ≤ 0 (the tip): no grains on the \
+             face, the force is zero"
+        ));
+    } else if points.is_empty() {
+        return Err(KineticsError::NoFaceData { y_top });
+    }
+    if let Some(&(y0, _)) = points.first()
+        && y0 > tol
+    {
+        warnings.push(format!(
+            "the force integral starts at Y = {y0}, not at the tip: the rows below have no \
+             face value, their part is missing"
+        ));
+    }
+    let f = trapezoid(&points, y_top).map(|c| c / face.sin);
+    let per_width = ForceComponents::from_vector(face, f);
+    Ok((
+        PloughForce {
+            per_width,
+            total: per_width.scaled(width),
+            width,
+            y_top,
+            face_traction: points,
+        },
+        warnings,
+    ))
+}
+
+/// ∫ t dY over the points, then linearly to a zero traction at `y_top`.
+fn trapezoid(points: &[(f64, [f64; 2])], y_top: f64) -> [f64; 2] {
+    let mut f = [0.0; 2];
+    let ends = points
+        .iter()
+        .copied()
+        .chain(std::iter::once((y_top, [0.0, 0.0])));
+    let mut prev: Option<(f64, [f64; 2])> = None;
+    for (y, t) in ends {
+        if let Some((y0, t0)) = prev {
+            for c in 0..2 {
+                f[c] += 0.5 * (y - y0) * (t0[c] + t[c]);
+            }
+        }
+        prev = Some((y, t));
+    }
+    if points.is_empty() { [0.0; 2] } else { f }
+}
+
+/// The direct DEM force on the plough for comparison (DESIGN §4, comparisons).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DemForce {
+    pub fx: f64,
+    pub fy: f64,
+    /// Standard errors of the frame means.
+    pub fx_stderr: f64,
+    pub fy_stderr: f64,
+    /// Dump frames averaged.
+    pub frames: usize,
+}
+
+/// The settings that produced a force, as `forces.json` records them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForceSettings {
+    pub rheology: &'static str,
+    pub grid: f64,
+    pub beta: f64,
+    pub phi_deg: f64,
+    pub k: f64,
+    pub alpha_deg: f64,
+    pub gravity: f64,
+    pub rho: f64,
+    /// Where ρ came from: "--density", "espm.density" or "grains.density × phi_b".
+    pub rho_source: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_b: Option<f64>,
+    pub h_bed: f64,
+    pub y_top: f64,
+    pub width: f64,
+    pub dnorm_max: f64,
+    pub dnorm_c: f64,
+    /// Anything else the caller records (spar, window, files), free-form.
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+/// `OUT/forces.json` (DESIGN §5): numbers per unit width in the scene's units; `espm_total`
+/// is × `plough.width`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForcesJson {
+    pub espm: ForceComponents,
+    pub espm_total: ForceComponents,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dem: Option<DemForce>,
+    pub settings: ForceSettings,
+    pub warnings: Vec<String>,
+}
+
+impl ForcesJson {
+    /// The JSON text; every number must be finite.
+    pub fn to_json(&self) -> Result<String, KineticsError> {
+        let value = serde_json::to_value(self).map_err(|e| KineticsError::Json(e.to_string()))?;
+        if let Some(path) = non_finite(&value, "") {
+            return Err(KineticsError::NonFinite { what: path });
+        }
+        serde_json::to_string_pretty(&value).map_err(|e| KineticsError::Json(e.to_string()))
+    }
+
+    /// Writes the file through a temporary name and a rename, so that no half-written file
+    /// replaces an earlier one.
+    pub fn write(&self, path: &Path) -> Result<(), KineticsError> {
+        let text = self.to_json()? + "\n";
+        let tmp = path.with_extension("json.partial");
+        let io = |source| KineticsError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::write(&tmp, text).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+}
+
+/// The path of a null in the JSON (serde_json writes non-finite floats as null).
+fn non_finite(v: &serde_json::Value, at: &str) -> Option<String> {
+    match v {
+        serde_json::Value::Null => Some(at.to_string()),
+        serde_json::Value::Object(m) => m
+            .iter()
+            .find_map(|(key, x)| non_finite(x, &format!("{at}.{key}"))),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| non_finite(x, &format!("{at}[{i}]"))),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trapezoid_is_exact_for_a_linear_traction_to_zero() {
+        let pts: Vec<(f64, [f64; 2])> = (0..4)
+            .map(|j| {
+                let y = j as f64 * 0.5;
+                (y, [2.0 - y, -(2.0 - y)])
+            })
+            .collect();
+        let f = trapezoid(&pts, 2.0);
+        assert!((f[0] - 2.0).abs() < 1e-14 && (f[1] + 2.0).abs() < 1e-14);
+        assert_eq!(trapezoid(&[], 2.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn normal_and_tangential_parts_are_projections() {
+        let face = Face::new(50.0);
+        let c = ForceComponents::from_vector(&face, [-3.0, 1.0]);
+        let (n, t) = (face.normal(), face.tangent());
+        assert!((c.f_n * n[0] + c.f_t * t[0] + 3.0).abs() < 1e-14);
+        assert!((c.f_n * n[1] + c.f_t * t[1] - 1.0).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,443 @@
+//! The pressure: lithostatic ρg(Y_s − Y) in the rigid region and the surcharge, and the ODE
+//! (5.6) along each flowing run from the yield boundary X_b toward the face (paper §5.2;
+//! DESIGN §4.7–4.8).
+//!
+//! Inputs: D, a (kinematics, 1/time and length/time²), the yield region, the free surface, k,
+//! ρ (mass per area in 2D) and g. Output: p per node (stress units, > 0 in compression); NaN
+//! only at nodes that are invalid or behind the face. Above the free surface p = 0.
+//!
+//! Along a row, A p' + B p = C with
+//! A = (kD̂xx − 1)(1 − kD̂yy) + k²D̂xy²,
+//! B = k²D̂xy(∂xD̂xy + ∂yD̂yy) + k(∂xD̂xx + ∂yD̂xy)(1 − kD̂yy),
+//! C = ρa_x(1 − kD̂yy) + kρD̂xy(a_y + g),
+//! where the derivatives of D̂ = D/|D| are the masked differences of DESIGN §4.4 over the valid
+//! nodes ahead of the face where |D| > 0. With b = B/A and c = C/A each the mean of a cell's
+//! two nodes, the cell is integrated exactly: p_i = p_{i+1} e^{bh} − c h (e^{bh} − 1)/(bh).
+//! |A| is kept ≥ 1e-9 with its sign; small or sign-changing A is reported; a step that leaves
+//! the floating-point range is an error, never a NaN or ∞.
+
+use super::surface::FreeSurface;
+use super::yield_region::YieldRegion;
+use super::{Face, KineticsError};
+use crate::kinematics::Kinematics;
+use crate::kinematics::diff::{EdgeOrder, gradient};
+
+/// Smallest |A| the integration divides by.
+pub const A_FLOOR: f64 = 1e-9;
+/// |A| below this on an integrated run is reported.
+pub const A_WARN: f64 = 0.05;
+
+/// The pressure field of one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pressure {
+    /// p per node; NaN where the node is invalid or behind the face.
+    pub p: Vec<f64>,
+    /// True where p comes from the ODE (5.6) (the nodes of an integrated run).
+    pub integrated: Vec<bool>,
+    /// The coefficient A of (5.6) at integrated nodes (before the floor); NaN elsewhere.
+    pub ode_a: Vec<f64>,
+}
+
+/// What the pressure stage needs besides the kinematics.
+#[derive(Debug, Clone, Copy)]
+pub struct PressureSetup<'a> {
+    pub face: &'a Face,
+    pub surface: &'a FreeSurface,
+    pub region: &'a YieldRegion,
+    /// k of the rheology.
+    pub k: f64,
+    /// Bulk density ρ.
+    pub rho: f64,
+    /// Gravity g (magnitude).
+    pub gravity: f64,
+}
+
+/// One step of the per-cell exact scheme for p' + b p = c with constant b, c, from X_{i+1}
+/// to X_i = X_{i+1} − h: p_i = p_{i+1} e^{bh} − c h (e^{bh} − 1)/(bh).
+pub fn exact_cell_step(p_next: f64, b: f64, c: f64, h: f64) -> f64 {
+    let x = b * h;
+    let phi1 = if x.abs() < 1e-5 {
+        1.0 + x / 2.0 + x * x / 6.0
+    } else {
+        x.exp_m1() / x
+    };
+    p_next * x.exp() - c * h * phi1
+}
+
+/// D̂ = D/|D| and its derivatives at every node (NaN / `None` where undefined).
+struct DirectionField {
+    d: [Vec<f64>; 3],
+    dx_xx: Vec<Option<f64>>,
+    dx_xy: Vec<Option<f64>>,
+    dy_xy: Vec<Option<f64>>,
+    dy_yy: Vec<Option<f64>>,
+}
+
+fn direction_field(kin: &Kinematics, face: &Face) -> DirectionField {
+    let g = &kin.grid;
+    let ok: Vec<bool> = (0..g.len())
+        .map(|k| {
+            let (ix, iy) = g.coords(k);
+            kin.valid[k] && kin.dnorm[k] > 0.0 && face.ahead(g.x(ix), g.y(iy), g.h)
+        })
+        .collect();
+    let unit = |f: &[f64]| -> Vec<f64> {
+        (0..g.len())
+            .map(|k| if ok[k] { f[k] / kin.dnorm[k] } else { f64::NAN })
+            .collect()
+    };
+    let d = [unit(&kin.dxx), unit(&kin.dxy), unit(&kin.dyy)];
+    let (dx_xx, _) = gradient(g, &d[0], &ok, EdgeOrder::Second);
+    let (dx_xy, dy_xy) = gradient(g, &d[1], &ok, EdgeOrder::Second);
+    let (_, dy_yy) = gradient(g, &d[2], &ok, EdgeOrder::Second);
+    DirectionField {
+        d,
+        dx_xx,
+        dx_xy,
+        dy_xy,
+        dy_yy,
+    }
+}
+
+/// Where the ODE was delicate, gathered over all runs for the warnings.
+#[derive(Debug, Default)]
+struct Diagnostics {
+    runs: usize,
+    /// Per run with |A| < A_WARN: (Y, X, A) of its smallest |A|.
+    small_a: Vec<(f64, f64, f64)>,
+    /// Per run where A changes sign: (Y, X_i, X_{i+1}).
+    sign_changes: Vec<(f64, f64, f64)>,
+    floored: usize,
+    /// Run nodes with a derivative of D̂ missing (taken as 0): (count, first (Y, X)).
+    missing_derivative: (usize, Option<(f64, f64)>),
+}
+
+/// Solves for p on the grid: lithostatic everywhere, then the ODE along each run of the rows
+/// 0 ≤ Y ≤ H_bed. Returns the field and its warnings.
+pub fn solve(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+) -> Result<(Pressure, Vec<String>), KineticsError> {
+    let g = &kin.grid;
+    let mut p = lithostatic(kin, setup);
+    let mut integrated = vec![false; g.len()];
+    let mut ode_a = vec![f64::NAN; g.len()];
+    let dir = direction_field(kin, setup.face);
+    let mut diag = Diagnostics::default();
+    let tol = 1e-9 * g.h;
+    for iy in 0..g.ny {
+        let y = g.y(iy);
+        let Some((first, last)) = setup.region.run[iy] else {
+            continue;
+        };
+        if y < -tol || y > setup.surface.h_bed + tol {
+            continue;
+        }
+        diag.runs += 1;
+        let row = RowRun { iy, first, last };
+        integrate_row(kin, setup, &dir, row, &mut p, &mut ode_a, &mut diag)?;
+        for ix in first..=last {
+            integrated[g.index(ix, iy)] = true;
+        }
+    }
+    let mut warnings = diagnostics_warnings(&diag);
+    warnings.extend(negative_pressure_warning(kin, &p, &integrated));
+    Ok((
+        Pressure {
+            p,
+            integrated,
+            ode_a,
+        },
+        warnings,
+    ))
+}
+
+/// p = ρg·max(Y_s − Y, 0) at valid nodes ahead of the face, NaN elsewhere.
+fn lithostatic(kin: &Kinematics, setup: &PressureSetup) -> Vec<f64> {
+    let g = &kin.grid;
+    (0..g.len())
+        .map(|k| {
+            let (ix, iy) = g.coords(k);
+            if !(kin.valid[k] && setup.face.ahead(g.x(ix), g.y(iy), g.h)) {
+                return f64::NAN;
+            }
+            let depth = setup.surface.at(ix).map_or(0.0, |s| (s - g.y(iy)).max(0.0));
+            setup.rho * setup.gravity * depth
+        })
+        .collect()
+}
+
+#[derive(Debug, Clone, Copy)]
+struct RowRun {
+    iy: usize,
+    first: usize,
+    last: usize,
+}
+
+/// Integrates (5.6) along one run from its last node (lithostatic) to its first.
+fn integrate_row(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+    dir: &DirectionField,
+    row: RowRun,
+    p: &mut [f64],
+    ode_a: &mut [f64],
+    diag: &mut Diagnostics,
+) -> Result<(), KineticsError> {
+    let g = &kin.grid;
+    let y = g.y(row.iy);
+    let mut bc = Vec::with_capacity(row.last - row.first + 1);
+    let mut smallest: Option<(f64, f64, f64)> = None;
+    let mut sign_change = None;
+    for ix in row.first..=row.last {
+        let k = g.index(ix, row.iy);
+        let (a, b, c) = coefficients(kin, setup, dir, k, diag);
+        ode_a[k] = a;
+        if smallest.is_none_or(|s| a.abs() < s.2.abs()) {
+            smallest = Some((y, g.x(ix), a));
+        }
+        if ix > row.first && sign_change.is_none() && a * ode_a[k - 1] < 0.0 {
+            sign_change = Some((y, g.x(ix - 1), g.x(ix)));
+        }
+        let a = floored(a, setup.k, &mut diag.floored);
+        bc.push((b / a, c / a));
+    }
+    if let Some(s) = smallest.filter(|s| s.2.abs() < A_WARN) {
+        diag.small_a.push(s);
+    }
+    diag.sign_changes.extend(sign_change);
+    for ix in (row.first..row.last).rev() {
+        let (i, k) = (ix - row.first, g.index(ix, row.iy));
+        let b = 0.5 * (bc[i].0 + bc[i + 1].0);
+        let c = 0.5 * (bc[i].1 + bc[i + 1].1);
+        let next = exact_cell_step(p[k + 1], b, c, g.h);
+        if !next.is_finite() {
+            return Err(KineticsError::PressureDiverged {
+                y,
+                x: g.x(ix),
+                a: ode_a[k],
+                bh: b * g.h,
+            });
+        }
+        p[k] = next;
+    }
+    Ok(())
+}
+
+/// A, B, C of (5.6) at node `k`.
+fn coefficients(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+    dir: &DirectionField,
+    k: usize,
+    diag: &mut Diagnostics,
+) -> (f64, f64, f64) {
+    let kk = setup.k;
+    let (dxx, dxy, dyy) = (dir.d[0][k], dir.d[1][k], dir.d[2][k]);
+    let mut missing = false;
+    let mut deriv = |v: Option<f64>| {
+        v.unwrap_or_else(|| {
+            missing = true;
+            0.0
+        })
+    };
+    let (x_xx, x_xy) = (deriv(dir.dx_xx[k]), deriv(dir.dx_xy[k]));
+    let (y_xy, y_yy) = (deriv(dir.dy_xy[k]), deriv(dir.dy_yy[k]));
+    if missing {
+        let (ix, iy) = kin.grid.coords(k);
+        diag.missing_derivative.0 += 1;
+        diag.missing_derivative
+            .1
+            .get_or_insert((kin.grid.y(iy), kin.grid.x(ix)));
+    }
+    let one_m = 1.0 - kk * dyy;
+    let a = (kk * dxx - 1.0) * one_m + kk * kk * dxy * dxy;
+    let b = kk * kk * dxy * (x_xy + y_yy) + kk * (x_xx + y_xy) * one_m;
+    let c = setup.rho * kin.ax[k] * one_m + kk * setup.rho * dxy * (kin.ay[k] + setup.gravity);
+    (a, b, c)
+}
+
+/// A with |A| ≥ A_FLOOR, its sign kept (an exact zero takes the sign of the isochoric k²/2 − 1).
+fn floored(a: f64, k: f64, count: &mut usize) -> f64 {
+    if a.abs() >= A_FLOOR {
+        return a;
+    }
+    *count += 1;
+    let sign = if a != 0.0 {
+        a.signum()
+    } else if k * k / 2.0 - 1.0 > 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    sign * A_FLOOR
+}
+
+fn diagnostics_warnings(d: &Diagnostics) -> Vec<String> {
+    let mut w = Vec::new();
+    if let Some(&(y, x, a)) = d
+        .small_a
+        .iter()
+        .min_by(|p, q| p.2.abs().total_cmp(&q.2.abs()))
+    {
+        w.push(format!(
+            "the pressure ODE (5.6) is near-singular: |A| < {A_WARN} on {} of {} integrated \
+             runs (smallest A = {a:.3e} at row Y = {y}, X = {x}; first at row Y = {}, X = {}); \
+             A = k²/2 − 1 for an isochoric flow vanishes at phi ≈ 42.2°, and p there is \
+             unreliable",
+            d.small_a.len(),
+            d.runs,
+            d.small_a[0].0,
+            d.small_a[0].1
+        ));
+    }
+    if !d.sign_changes.is_empty() {
+        let places: Vec<String> = d
+            .sign_changes
+            .iter()
+            .take(5)
+            .map(|(y, x0, x1)| format!("row Y = {y} between X = {x0} and {x1}"))
+            .collect();
+        w.push(format!(
+            "A of the pressure ODE (5.6) changes sign within {} integrated runs ({}{}): p \
+             passes through a singular point there",
+            d.sign_changes.len(),
+            places.join("; "),
+            if d.sign_changes.len() > 5 {
+                "; …"
+            } else {
+                ""
+            }
+        ));
+    }
+    if d.floored > 0 {
+        w.push(format!(
+            "|A| < {A_FLOOR:e} at {} run nodes: A was held at ±{A_FLOOR:e} (sign kept)",
+            d.floored
+        ));
+    }
+    if let (n, Some((y, x))) = d.missing_derivative {
+        w.push(format!(
+            "{n} run nodes have no neighbour along an axis for the derivatives of D/|D| \
+             (first at row Y = {y}, X = {x}); those derivatives were taken as 0"
+        ));
+    }
+    w
+}
+
+fn negative_pressure_warning(kin: &Kinematics, p: &[f64], integrated: &[bool]) -> Vec<String> {
+    let g = &kin.grid;
+    let neg: Vec<usize> = (0..g.len())
+        .filter(|&k| integrated[k] && p[k] < 0.0)
+        .collect();
+    let Some(&first) = neg.first() else {
+        return Vec::new();
+    };
+    let (ix, iy) = g.coords(first);
+    vec![format!(
+        "the pressure ODE gives p < 0 (tension, which cohesionless grains cannot carry) at {} \
+         integrated nodes (first at row Y = {}, X = {}: p = {:.3e})",
+        neg.len(),
+        g.y(iy),
+        g.x(ix),
+        p[first]
+    )]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// p' + b p = c with constant b, c: p(x) = c/b + (p0 − c/b) e^{−b (x − x0)}; for small
+    /// |b Δ| the same written as p0 e^{−bΔ} + c Δ Σ (−bΔ)ⁿ/(n+1)! to avoid cancellation.
+    fn closed_form(p0: f64, b: f64, c: f64, dx: f64) -> f64 {
+        let z = -b * dx;
+        if z.abs() > 1e-2 {
+            return c / b + (p0 - c / b) * z.exp();
+        }
+        let (mut term, mut sum) = (1.0, 0.0);
+        for n in 0..12 {
+            sum += term;
+            term *= z / (n as f64 + 2.0);
+        }
+        p0 * z.exp() + c * dx * sum
+    }
+
+    #[test]
+    fn exact_for_constant_coefficients_at_any_step() {
+        for (b, c) in [
+            (0.8, 2.0),
+            (-1.3, 0.5),
+            (3.0, -4.0),
+            (1e-7, 1.0),
+            (0.0, 2.5),
+        ] {
+            for h in [0.01, 0.25, 2.0] {
+                let (mut p, p0) = (7.0, 7.0);
+                for _ in 0..20 {
+                    p = exact_cell_step(p, b, c, h);
+                }
+                let exact = closed_form(p0, b, c, -20.0 * h);
+                assert!(
+                    (p - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+                    "b {b} c {c} h {h}: {p} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn small_bh_limit_is_continuous() {
+        let h = 0.5;
+        let at_zero = exact_cell_step(3.0, 0.0, 2.0, h);
+        assert_eq!(at_zero, 3.0 - 2.0 * h);
+        for b in [1e-12, -1e-9, 1e-6, 2e-5, -2e-5] {
+            let p = exact_cell_step(3.0, b, 2.0, h);
+            assert!((p - closed_form(3.0, b, 2.0, -h)).abs() < 1e-14, "b {b}");
+        }
+    }
+
+    #[test]
+    fn overflow_is_not_finite_so_the_caller_can_refuse_it() {
+        assert!(!exact_cell_step(1.0, 2000.0, 1.0, 0.5).is_finite());
+        assert!(exact_cell_step(1.0, -2000.0, 1.0, 0.5).is_finite());
+    }
+
+    /// p(x) = e^{sin x} + x with b(x) = 1 + x²/10 and c = p' + b p, integrated leftward from
+    /// x = 4 with endpoint-mean coefficients: second order in h.
+    fn variable_coefficient_error(h: f64) -> f64 {
+        let p = |x: f64| x.sin().exp() + x;
+        let dp = |x: f64| x.cos() * x.sin().exp() + 1.0;
+        let b = |x: f64| 1.0 + x * x / 10.0;
+        let c = |x: f64| dp(x) + b(x) * p(x);
+        let n = (4.0 / h).round() as usize;
+        let mut v = p(4.0);
+        let mut err: f64 = 0.0;
+        for i in (0..n).rev() {
+            let (x0, x1) = (i as f64 * h, (i + 1) as f64 * h);
+            v = exact_cell_step(v, 0.5 * (b(x0) + b(x1)), 0.5 * (c(x0) + c(x1)), h);
+            err = err.max((v - p(x0)).abs());
+        }
+        err
+    }
+
+    #[test]
+    fn second_order_for_variable_coefficients() {
+        let e = [0.2, 0.1, 0.05].map(variable_coefficient_error);
+        for w in e.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((3.6..4.4).contains(&ratio), "errors {e:?}");
+        }
+    }
+
+    #[test]
+    fn floor_keeps_the_sign() {
+        let mut n = 0;
+        assert_eq!(floored(-1e-12, 1.0, &mut n), -A_FLOOR);
+        assert_eq!(floored(1e-12, 1.0, &mut n), A_FLOOR);
+        assert_eq!(floored(0.0, 1.0, &mut n), -A_FLOOR);
+        assert_eq!(floored(0.0, 2.0, &mut n), A_FLOOR);
+        assert_eq!(floored(0.3, 1.0, &mut n), 0.3);
+        assert_eq!(n, 4);
+    }
+}

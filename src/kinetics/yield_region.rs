@@ -1,0 +1,120 @@
+//! The yield region: which nodes flow, and the flowing run of each row from the plough's face
+//! to the yield boundary X_b(Y) (paper §5.2.1, Fig. 14; DESIGN §4.6).
+//!
+//! Inputs: |D| (1/time) and the validity mask of the kinematics, the face, the free surface and
+//! β. Outputs: |D|_max over the valid nodes ahead of the face and at or below the free surface,
+//! |D|_c = β|D|_max, the flowing mask (|D| > |D|_c at such nodes), and per row the start node
+//! (the first valid node with X ≥ X_p(Y), which must lie within 2h of the face) and, when that
+//! node flows, the contiguous flowing run from it (no gap bridged) ending at X_b.
+
+use super::Face;
+use super::surface::FreeSurface;
+use crate::kinematics::Kinematics;
+
+/// A |D|_max this small against max|V|/h is round-off of a rigid field, not flow.
+const NO_FLOW_RELATIVE: f64 = 1e-9;
+
+/// How a row meets the plough's face.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RowStart {
+    /// No valid node ahead of the face in this row.
+    Masked,
+    /// The first valid node ahead of the face lies farther than 2h from it (at column `ix`).
+    TooFar { ix: usize },
+    /// The first valid node ahead of the face, within 2h of it.
+    Node { ix: usize },
+}
+
+/// The yield region of one window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct YieldRegion {
+    /// |D|_max (1/time) over the valid nodes ahead of the face and below the free surface.
+    pub dnorm_max: f64,
+    /// |D|_c = β|D|_max (0 when nothing flows).
+    pub dnorm_c: f64,
+    /// True when |D|_max is zero or at round-off level: no node flows.
+    pub no_flow: bool,
+    /// Per node: flowing (|D| > |D|_c at a valid node ahead of the face, below the surface).
+    pub flowing: Vec<bool>,
+    /// Per row: how the row meets the face.
+    pub start: Vec<RowStart>,
+    /// Per row: the flowing run from the face, as (first, last) column; `None` when the
+    /// row's start node does not flow.
+    pub run: Vec<Option<(usize, usize)>>,
+}
+
+impl YieldRegion {
+    /// X_b(Y) of row `iy`: the X of the run's last node.
+    pub fn x_b(&self, kin: &Kinematics, iy: usize) -> Option<f64> {
+        self.run[iy].map(|(_, last)| kin.grid.x(last))
+    }
+}
+
+/// True at valid nodes ahead of the face and at or below the free surface.
+pub fn material(kin: &Kinematics, face: &Face, surface: &FreeSurface) -> Vec<bool> {
+    let g = &kin.grid;
+    (0..g.len())
+        .map(|k| {
+            let (ix, iy) = g.coords(k);
+            kin.valid[k] && face.ahead(g.x(ix), g.y(iy), g.h) && surface.below(g, ix, iy)
+        })
+        .collect()
+}
+
+/// Finds the flowing nodes and each row's run (DESIGN §4.6).
+pub fn find(kin: &Kinematics, face: &Face, surface: &FreeSurface, beta: f64) -> YieldRegion {
+    let g = &kin.grid;
+    let grains = material(kin, face, surface);
+    let dnorm_max = (0..g.len())
+        .filter(|&k| grains[k])
+        .map(|k| kin.dnorm[k])
+        .fold(0.0, f64::max);
+    let vmax = (0..g.len())
+        .filter(|&k| kin.valid[k])
+        .map(|k| kin.vx[k].hypot(kin.vy[k]))
+        .fold(0.0, f64::max);
+    let no_flow = dnorm_max <= NO_FLOW_RELATIVE * vmax / g.h;
+    let dnorm_c = if no_flow { 0.0 } else { beta * dnorm_max };
+    let flowing: Vec<bool> = (0..g.len())
+        .map(|k| !no_flow && grains[k] && kin.dnorm[k] > dnorm_c)
+        .collect();
+    let mut start = Vec::with_capacity(g.ny);
+    let mut run = Vec::with_capacity(g.ny);
+    for iy in 0..g.ny {
+        let s = row_start(kin, face, iy);
+        run.push(match s {
+            RowStart::Node { ix } if flowing[g.index(ix, iy)] => {
+                let last = (ix..g.nx)
+                    .take_while(|&i| flowing[g.index(i, iy)])
+                    .last()
+                    .expect("the start node flows");
+                Some((ix, last))
+            }
+            _ => None,
+        });
+        start.push(s);
+    }
+    YieldRegion {
+        dnorm_max,
+        dnorm_c,
+        no_flow,
+        flowing,
+        start,
+        run,
+    }
+}
+
+/// The first valid node ahead of the face in row `iy`, and whether it is within 2h of it.
+fn row_start(kin: &Kinematics, face: &Face, iy: usize) -> RowStart {
+    let g = &kin.grid;
+    let y = g.y(iy);
+    let Some(ix) = (0..g.nx).find(|&ix| kin.valid[g.index(ix, iy)] && face.ahead(g.x(ix), y, g.h))
+    else {
+        return RowStart::Masked;
+    };
+    if g.x(ix) - face.x_p(y) <= 2.0 * g.h * (1.0 + 1e-9) {
+        RowStart::Node { ix }
+    } else {
+        RowStart::TooFar { ix }
+    }
+}
