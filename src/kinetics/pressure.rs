@@ -26,6 +26,9 @@ use crate::kinematics::diff::{EdgeOrder, gradient};
 pub const A_FLOOR: f64 = 1e-9;
 /// |A| below this on an integrated run is reported.
 pub const A_WARN: f64 = 0.05;
+/// p below −this × max|p| of the integrated nodes is reported as tension (round-off of a zero
+/// pressure at the free surface is not).
+const NEGATIVE_RELATIVE: f64 = 1e-9;
 
 /// The pressure field of one window.
 #[derive(Debug, Clone, PartialEq)]
@@ -327,8 +330,12 @@ fn diagnostics_warnings(d: &Diagnostics) -> Vec<String> {
 
 fn negative_pressure_warning(kin: &Kinematics, p: &[f64], integrated: &[bool]) -> Vec<String> {
     let g = &kin.grid;
+    let scale = (0..g.len())
+        .filter(|&k| integrated[k])
+        .map(|k| p[k].abs())
+        .fold(0.0, f64::max);
     let neg: Vec<usize> = (0..g.len())
-        .filter(|&k| integrated[k] && p[k] < 0.0)
+        .filter(|&k| integrated[k] && p[k] < -NEGATIVE_RELATIVE * scale)
         .collect();
     let Some(&first) = neg.first() else {
         return Vec::new();

@@ -1,0 +1,502 @@
+//! The kinetics stages (paper §5; DESIGN §4.5–4.9) on analytic fields: the hydrostatic bed,
+//! manufactured solutions with their order of convergence, the extremes users reach, and the
+//! sign of the force on a plough that pushes grains.
+
+use espm::grid::Grid;
+use espm::kinematics::Kinematics;
+use espm::kinetics::rheology::k_of_phi;
+use espm::kinetics::surface::SolidFraction;
+use espm::kinetics::{Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve};
+use espm::scene::Scene;
+
+/// Velocity, velocity gradient L_ij = ∂V_i/∂X_j and acceleration at a point.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    v: [f64; 2],
+    l: [[f64; 2]; 2],
+    a: [f64; 2],
+}
+
+/// A grid from the face line at Y = `top` to X = `x_max`, rows Y = 0 … `top`.
+fn grid(h: f64, alpha: f64, top: f64, x_max: f64) -> Grid {
+    let x_min = Face::new(alpha).x_p(top);
+    Grid {
+        h,
+        i0: (x_min / h).floor() as i64,
+        j0: 0,
+        nx: ((x_max - (x_min / h).floor() * h) / h).round() as usize + 1,
+        ny: (top / h).round() as usize + 1,
+    }
+}
+
+/// The kinematics of an analytic flow; nodes behind the face are invalid (NaN).
+fn kinematics(g: Grid, alpha: f64, flow: impl Fn(f64, f64) -> Point) -> Kinematics {
+    let face = Face::new(alpha);
+    let n = g.len();
+    let nan = vec![f64::NAN; n];
+    let mut k = Kinematics {
+        grid: g,
+        t: 0.0,
+        valid: vec![false; n],
+        vx: nan.clone(),
+        vy: nan.clone(),
+        lxx: nan.clone(),
+        lxy: nan.clone(),
+        lyx: nan.clone(),
+        lyy: nan.clone(),
+        dxx: nan.clone(),
+        dxy: nan.clone(),
+        dyy: nan.clone(),
+        dnorm: nan.clone(),
+        dilatation: nan.clone(),
+        spin: nan.clone(),
+        dnn: nan.clone(),
+        dtt: nan.clone(),
+        dnt: nan.clone(),
+        ax: nan.clone(),
+        ay: nan,
+    };
+    for i in 0..n {
+        let (ix, iy) = g.coords(i);
+        let (x, y) = (g.x(ix), g.y(iy));
+        if !face.ahead(x, y, g.h) {
+            continue;
+        }
+        let p = flow(x, y);
+        let (dxx, dyy) = (p.l[0][0], p.l[1][1]);
+        let dxy = 0.5 * (p.l[0][1] + p.l[1][0]);
+        let [ns, nc] = face.normal();
+        k.valid[i] = true;
+        [k.vx[i], k.vy[i]] = p.v;
+        [k.lxx[i], k.lxy[i], k.lyx[i], k.lyy[i]] = [p.l[0][0], p.l[0][1], p.l[1][0], p.l[1][1]];
+        [k.dxx[i], k.dxy[i], k.dyy[i]] = [dxx, dxy, dyy];
+        k.dnorm[i] = (dxx * dxx + 2.0 * dxy * dxy + dyy * dyy).sqrt();
+        k.dilatation[i] = dxx + dyy;
+        k.spin[i] = 0.5 * (p.l[0][1] - p.l[1][0]);
+        k.dnn[i] = ns * ns * dxx + 2.0 * ns * nc * dxy + nc * nc * dyy;
+        k.dtt[i] = nc * nc * dxx - 2.0 * ns * nc * dxy + ns * ns * dyy;
+        k.dnt[i] = ns * nc * (dyy - dxx) + (ns * ns - nc * nc) * dxy;
+        [k.ax[i], k.ay[i]] = p.a;
+    }
+    k
+}
+
+fn scene(alpha: f64, phi: f64, beta: f64, rho: Option<f64>) -> Scene {
+    let mut s = Scene::default();
+    s.plough.angle_deg = alpha;
+    s.espm.phi_deg = phi;
+    s.espm.beta = beta;
+    s.espm.density = rho;
+    s.plough.width = 2.5;
+    s
+}
+
+fn run_flat(kin: &Kinematics, s: &Scene, height: f64) -> Result<KineticsResult, KineticsError> {
+    solve(&KineticsInput {
+        kin,
+        surface: SurfaceInput::Flat { height },
+        scene: s,
+        blade_top: Some(height),
+        density_override: None,
+    })
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// The lithostatic force per unit width on a face of depth H: ρgH²/(2 sin α)·(−n̂).
+fn lithostatic_force(rho: f64, g: f64, depth: f64, alpha: f64) -> [f64; 2] {
+    let face = Face::new(alpha);
+    let m = rho * g * depth * depth / (2.0 * face.sin);
+    [-m * face.sin, -m * face.cos]
+}
+
+fn assert_force(res: &KineticsResult, expected: [f64; 2], tol: f64) {
+    let f = &res.force.per_width;
+    assert!(
+        rel(f.fx, expected[0]) < tol,
+        "fx {} vs {}",
+        f.fx,
+        expected[0]
+    );
+    assert!(
+        rel(f.fy, expected[1]) < tol,
+        "fy {} vs {}",
+        f.fy,
+        expected[1]
+    );
+}
+
+fn translation(vc: f64) -> impl Fn(f64, f64) -> Point {
+    move |_, _| Point {
+        v: [-vc, 0.0],
+        l: [[0.0; 2]; 2],
+        a: [0.0; 2],
+    }
+}
+
+#[test]
+fn hydrostatic_rigid_translation_gives_the_lithostatic_force() {
+    for alpha in [50.0, 90.0, 30.0] {
+        let g = grid(0.5, alpha, 10.0, 20.0);
+        let kin = kinematics(g, alpha, translation(10.0));
+        let s = scene(alpha, 25.0, 0.05, Some(1.3));
+        let res = run_flat(&kin, &s, 10.0).unwrap();
+        assert_force(&res, lithostatic_force(1.3, 1.0, 10.0, alpha), 1e-6);
+        let f = &res.force.per_width;
+        let face = Face::new(alpha);
+        assert!(rel(f.f_n, -1.3 * 100.0 / (2.0 * face.sin)) < 1e-6);
+        assert!(
+            f.f_t.abs() < 1e-9,
+            "no shear on a hydrostatic face: {}",
+            f.f_t
+        );
+        assert!(rel(res.force.total.fx, 2.5 * f.fx) < 1e-12);
+        assert!(res.warnings.iter().any(|w| w.contains("no flow")));
+        assert!(res.flowing.iter().all(|&f| !f));
+    }
+}
+
+#[test]
+fn hydrostatic_simple_shear_at_zero_friction_gives_the_lithostatic_force() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 20.0);
+    let kin = kinematics(g, alpha, |_, y| Point {
+        v: [-10.0 + 0.8 * y, 0.0],
+        l: [[0.0, 0.8], [0.0, 0.0]],
+        a: [0.0; 2],
+    });
+    let s = scene(alpha, 0.0, 0.05, Some(1.3));
+    let res = run_flat(&kin, &s, 10.0).unwrap();
+    // The corner node at the top of the face has no neighbour along Y: the one warning.
+    assert!(
+        res.warnings
+            .iter()
+            .all(|w| w.contains("no neighbour along an axis")),
+        "{:?}",
+        res.warnings
+    );
+    assert!(res.integrated.iter().filter(|&&i| i).count() > 100);
+    assert_force(&res, lithostatic_force(1.3, 1.0, 10.0, alpha), 1e-6);
+}
+
+/// Solid fraction `phi` averaged over each cell of a bed filling Y ∈ [ylow, surface(X)].
+fn bed(g: &Grid, phi: f64, ylow: f64, surface: impl Fn(f64) -> f64) -> (Vec<f64>, Vec<u64>) {
+    let mut sf = vec![0.0; g.len()];
+    let mut count = vec![0; g.len()];
+    for k in 0..g.len() {
+        let (ix, iy) = g.coords(k);
+        let (y0, y1) = (g.y(iy) - g.h / 2.0, g.y(iy) + g.h / 2.0);
+        let overlap = (y1.min(surface(g.x(ix))) - y0.max(ylow)).clamp(0.0, g.h);
+        sf[k] = phi * overlap / g.h;
+        count[k] = (overlap > 0.0) as u64 * 20;
+    }
+    (sf, count)
+}
+
+/// A grid from the face line at Y = `top` to `x_max`, rows from `y_min` to `top`.
+fn tall_grid(h: f64, alpha: f64, y_min: f64, top: f64, x_max: f64) -> Grid {
+    let mut g = grid(h, alpha, top, x_max);
+    g.j0 = (y_min / h).round() as i64;
+    g.ny = ((top - y_min) / h).round() as usize + 1;
+    g
+}
+
+#[test]
+fn hydrostatic_bed_with_measured_surface_and_density() {
+    let alpha = 50.0;
+    let g = tall_grid(0.5, alpha, -3.5, 14.0, 30.0);
+    let kin = kinematics(g, alpha, translation(5.0));
+    let (sf, count) = bed(&g, 0.82, -3.0, |_| 10.0);
+    let s = scene(alpha, 30.0, 0.05, None);
+    let res = solve(&KineticsInput {
+        kin: &kin,
+        surface: SurfaceInput::Measured(SolidFraction {
+            solid_fraction: &sf,
+            count: &count,
+            full_column_x: 30.0,
+        }),
+        scene: &s,
+        blade_top: Some(12.0),
+        density_override: None,
+    })
+    .unwrap();
+    assert!((res.surface.phi_b.unwrap() - 0.82).abs() < 1e-12);
+    assert!((res.surface.h_bed - 10.0).abs() < 1e-12);
+    assert_eq!(res.rho_source, "grains.density × phi_b");
+    let rho = s.grains.density * 0.82;
+    assert!(rel(res.rho, rho) < 1e-12);
+    assert!(
+        (res.force.y_top - 10.0).abs() < 1e-9,
+        "Y_top {}",
+        res.force.y_top
+    );
+    assert_force(&res, lithostatic_force(rho, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn density_override_wins_and_a_flat_field_without_density_is_refused() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, translation(1.0));
+    let s = scene(alpha, 25.0, 0.05, None);
+    let err = run_flat(&kin, &s, 6.0).unwrap_err().to_string();
+    assert!(err.contains("espm.density"), "{err}");
+    let res = solve(&KineticsInput {
+        kin: &kin,
+        surface: SurfaceInput::Flat { height: 6.0 },
+        scene: &scene(alpha, 25.0, 0.05, Some(2.0)),
+        blade_top: Some(6.0),
+        density_override: Some(1.5),
+    })
+    .unwrap();
+    assert_eq!((res.rho, res.rho_source), (1.5, "--density"));
+    assert_force(&res, lithostatic_force(1.5, 1.0, 6.0, alpha), 1e-6);
+}
+
+/// A manufactured solution on Y ∈ [0, H], X ∈ [X_p(Y), X_max]: the isochoric velocity of
+/// the stream function ψ = γY²/2 + εγℓ² sin(X/ℓ) sin(Y/ℓ) (minus v_c x̂), the pressure
+/// p = ρg(H − Y)[1 + c₀(X_max − X)/X_max (1 + 0.3 sin Y)] (lithostatic at X_max and zero at the
+/// surface), a_y = (L·V)_y and a_x chosen so that p solves (5.6) exactly.
+struct Manufactured {
+    alpha: f64,
+    phi: f64,
+    k: f64,
+    rho: f64,
+    depth: f64,
+    x_max: f64,
+}
+
+impl Manufactured {
+    const VC: f64 = 2.0;
+    const GAMMA: f64 = 1.0;
+    const EPS: f64 = 0.4;
+    const ELL: f64 = 3.0;
+    const C0: f64 = 0.8;
+
+    fn new(phi: f64) -> Self {
+        Manufactured {
+            alpha: 50.0,
+            phi,
+            k: k_of_phi(phi),
+            rho: 1.1,
+            depth: 4.0,
+            x_max: 8.0,
+        }
+    }
+
+    fn velocity(&self, x: f64, y: f64) -> ([f64; 2], [[f64; 2]; 2]) {
+        let (g, e, l) = (Self::GAMMA, Self::EPS, Self::ELL);
+        let (sx, cx, sy, cy) = ((x / l).sin(), (x / l).cos(), (y / l).sin(), (y / l).cos());
+        let v = [
+            -Self::VC + g * y + e * g * l * sx * cy,
+            -e * g * l * cx * sy,
+        ];
+        let lxx = e * g * cx * cy;
+        let grad = [[lxx, g - e * g * sx * sy], [e * g * sx * sy, -lxx]];
+        (v, grad)
+    }
+
+    fn dhat(&self, x: f64, y: f64) -> [f64; 3] {
+        let (_, l) = self.velocity(x, y);
+        let d = [l[0][0], 0.5 * (l[0][1] + l[1][0]), l[1][1]];
+        let n = (d[0] * d[0] + 2.0 * d[1] * d[1] + d[2] * d[2]).sqrt();
+        d.map(|c| c / n)
+    }
+
+    fn p(&self, x: f64, y: f64) -> f64 {
+        let shape = 1.0 + Self::C0 * (self.x_max - x) / self.x_max * (1.0 + 0.3 * y.sin());
+        self.rho * (self.depth - y) * shape
+    }
+
+    fn p_x(&self, x: f64, y: f64) -> f64 {
+        -self.rho * (self.depth - y) * Self::C0 / self.x_max * (1.0 + 0.3 * y.sin())
+    }
+
+    fn point(&self, x: f64, y: f64) -> Point {
+        let (v, l) = self.velocity(x, y);
+        let d = self.dhat(x, y);
+        let del = 1e-5;
+        let ddx = |c: usize| (self.dhat(x + del, y)[c] - self.dhat(x - del, y)[c]) / (2.0 * del);
+        let ddy = |c: usize| (self.dhat(x, y + del)[c] - self.dhat(x, y - del)[c]) / (2.0 * del);
+        let k = self.k;
+        let one_m = 1.0 - k * d[2];
+        let a = (k * d[0] - 1.0) * one_m + k * k * d[1] * d[1];
+        let b = k * k * d[1] * (ddx(1) + ddy(2)) + k * (ddx(0) + ddy(1)) * one_m;
+        let ay = l[1][0] * v[0] + l[1][1] * v[1];
+        let rhs = a * self.p_x(x, y) + b * self.p(x, y);
+        let ax = (rhs - k * self.rho * d[1] * (ay + 1.0)) / (self.rho * one_m);
+        Point { v, l, a: [ax, ay] }
+    }
+
+    fn stress(&self, x: f64, y: f64) -> [f64; 3] {
+        let (p, d) = (self.p(x, y), self.dhat(x, y));
+        [
+            -p + self.k * p * d[0],
+            self.k * p * d[1],
+            -p + self.k * p * d[2],
+        ]
+    }
+
+    /// F per unit width by composite Simpson with 4000 panels.
+    fn force(&self) -> [f64; 2] {
+        let face = Face::new(self.alpha);
+        let n = 4000;
+        let dy = self.depth / n as f64;
+        let mut f = [0.0; 2];
+        for i in 0..=n {
+            let y = i as f64 * dy;
+            let w = if i == 0 || i == n {
+                1.0
+            } else {
+                [2.0, 4.0][i % 2]
+            } * dy
+                / 3.0;
+            let t = face.traction(self.stress(face.x_p(y), y));
+            f[0] += w * t[0] / face.sin;
+            f[1] += w * t[1] / face.sin;
+        }
+        f
+    }
+
+    /// Largest relative error of p over the integrated nodes, and of |F|, at spacing h.
+    fn errors(&self, h: f64) -> (f64, f64, KineticsResult) {
+        let g = grid(h, self.alpha, self.depth, self.x_max);
+        let kin = kinematics(g, self.alpha, |x, y| self.point(x, y));
+        let s = scene(self.alpha, self.phi, 0.05, Some(self.rho));
+        let res = run_flat(&kin, &s, self.depth).unwrap();
+        let (mut ep, mut pmax): (f64, f64) = (0.0, 0.0);
+        for k in 0..g.len() {
+            if res.integrated[k] {
+                let (ix, iy) = g.coords(k);
+                let exact = self.p(g.x(ix), g.y(iy));
+                ep = ep.max((res.pressure[k] - exact).abs());
+                pmax = pmax.max(exact);
+            }
+        }
+        let fe = self.force();
+        let f = &res.force.per_width;
+        let ef = (f.fx - fe[0]).hypot(f.fy - fe[1]) / fe[0].hypot(fe[1]);
+        (ep / pmax, ef, res)
+    }
+}
+
+#[test]
+fn manufactured_solution_recovers_p_and_f_at_second_order() {
+    let m = Manufactured::new(25.0);
+    let hs = [0.5, 0.25, 0.125];
+    let runs: Vec<(f64, f64, KineticsResult)> = hs.iter().map(|&h| m.errors(h)).collect();
+    for (h, (ep, ef, res)) in hs.iter().zip(&runs) {
+        eprintln!(
+            "h {h}: p error {ep:.3e}, F error {ef:.3e}, warnings {:?}",
+            res.warnings
+        );
+        // Every row from the face to X_max flows and is integrated.
+        let g = res.grid;
+        assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
+    }
+    for w in runs.windows(2) {
+        let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
+        eprintln!("ratios: p {rp:.2}, F {rf:.2}");
+        assert!((3.2..5.0).contains(&rp), "p error ratio {rp}");
+        assert!((3.0..5.5).contains(&rf), "F error ratio {rf}");
+    }
+    assert!(
+        runs[1].0 < 2e-3 && runs[1].1 < 2e-3,
+        "h = 0.25: {:?}",
+        (runs[1].0, runs[1].1)
+    );
+}
+
+/// Grains pushed by the plough: lab velocity U = v_c e^{−d/ℓ}(sin α n̂ + ζ t̂) with
+/// d = X sin α + Y cos α the distance from the face (so V·n̂ = 0 on it and grains slide up
+/// along it), V = U − v_c x̂, steady acceleration a = L·V.
+fn plough_flow(alpha: f64, vc: f64) -> impl Fn(f64, f64) -> Point {
+    let face = Face::new(alpha);
+    let (n, t) = (face.normal(), face.tangent());
+    let (ell, zeta) = (2.0, 0.3);
+    move |x, y| {
+        let w = vc * (-(x * n[0] + y * n[1]) / ell).exp();
+        let u = [0, 1].map(|i| w * (face.sin * n[i] + zeta * t[i]));
+        let v = [u[0] - vc, u[1]];
+        let l = [0, 1].map(|i| [0, 1].map(|j| -u[i] * n[j] / ell));
+        let a = [0, 1].map(|i| l[i][0] * v[0] + l[i][1] * v[1]);
+        Point { v, l, a }
+    }
+}
+
+struct Case {
+    alpha: f64,
+    phi: f64,
+    beta: f64,
+    h: f64,
+    vc: f64,
+}
+
+impl Case {
+    fn new() -> Case {
+        Case {
+            alpha: 50.0,
+            phi: 25.0,
+            beta: 0.05,
+            h: 0.5,
+            vc: 2.0,
+        }
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        let g = grid(self.h, self.alpha, 10.0, 24.0);
+        kinematics(g, self.alpha, plough_flow(self.alpha, self.vc))
+    }
+
+    fn run(&self, kin: &Kinematics) -> Result<KineticsResult, KineticsError> {
+        run_flat(
+            kin,
+            &scene(self.alpha, self.phi, self.beta, Some(1.0)),
+            10.0,
+        )
+    }
+}
+
+/// Finite force and finite p, σ at every valid node ahead of the face.
+fn assert_finite(res: &KineticsResult, kin: &Kinematics) {
+    let f = &res.force.per_width;
+    for v in [f.fx, f.fy, f.f_n, f.f_t] {
+        assert!(v.is_finite(), "force {f:?}");
+    }
+    let g = kin.grid;
+    let face = Face::new(50.0);
+    for k in 0..g.len() {
+        let (ix, iy) = g.coords(k);
+        if kin.valid[k] && (face.ahead(g.x(ix), g.y(iy), g.h) || res.pressure[k].is_finite()) {
+            assert!(res.pressure[k].is_finite(), "p at {ix},{iy}");
+            assert!(res.stress.sxx[k].is_finite() && res.stress.sxy[k].is_finite());
+        }
+    }
+    res.forces_json(&Scene::default(), None).to_json().unwrap();
+}
+
+#[test]
+fn a_plough_pushing_grains_feels_a_resisting_compressive_force() {
+    for (phi, vc) in [
+        (10.0, 1.0),
+        (25.0, 1.0),
+        (25.0, 5.0),
+        (30.0, 2.0),
+        (21.3, 10.0),
+    ] {
+        let case = Case {
+            phi,
+            vc,
+            ..Case::new()
+        };
+        let kin = case.kinematics();
+        let res = case.run(&kin).unwrap();
+        assert_finite(&res, &kin);
+        let f = &res.force.per_width;
+        eprintln!("phi {phi} vc {vc}: {f:?} warnings {:?}", res.warnings);
+        assert!(f.fx < 0.0, "F_x {} must resist the motion", f.fx);
+        assert!(f.f_n < 0.0, "F·n̂ {} must press on the face", f.f_n);
+        assert!(res.integrated.iter().any(|&i| i));
+    }
+}
