@@ -309,7 +309,7 @@ impl Manufactured {
         self.rho * (self.depth - y) * shape
     }
 
-    fn p_x(&self, x: f64, y: f64) -> f64 {
+    fn p_x(&self, _x: f64, y: f64) -> f64 {
         -self.rho * (self.depth - y) * Self::C0 / self.x_max * (1.0 + 0.3 * y.sin())
     }
 
