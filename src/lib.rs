@@ -11,6 +11,7 @@ pub mod kinematics;
 pub mod pipeline;
 pub mod plot;
 pub mod output;
+pub mod kinetics;
 pub mod progress;
 pub mod scene;
 pub mod smooth;
