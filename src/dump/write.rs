@@ -313,7 +313,7 @@ mod tests {
         assert_eq!(c_general(0.0001, 6), "0.0001");
         assert_eq!(c_general(0.00001234, 6), "1.234e-05");
         assert_eq!(c_general(9.9999996, 6), "10");
-        assert_eq!(c_general(2.7182818, 6), "2.71828");
+        assert_eq!(c_general(1.23456789, 6), "1.23457");
     }
 
     #[test]
