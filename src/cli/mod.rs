@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod pipeline;
+pub mod simulate;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -15,11 +16,15 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    Simulate(simulate::Args),
+}
 
 /// Runs the command line's request.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Simulate(args)) => simulate::run(args),
     }
 }

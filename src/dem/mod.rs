@@ -1,18 +1,160 @@
 //! The built-in 2D DEM of the plough scene (paper §3, Table 1).
+//!
+//! Inputs: a [`Scene`](crate::scene::Scene) (its `[grains]`, `[plough]`, `dt`, `gravity` and this
+//! module's `[dem]` table). Outputs: a dump directory that reads like a LIGGGHTS one (DESIGN §5):
+//! `dump.<step>.txt` frames (`id type x y vx vy fx fy radius pressure`, the pressure of eq. 5.7
+//! in 2D: Σ_j F_n,ij / 2πr_i), `scene.toml`, and `plough_force.txt` (step, time, F_x, F_y: the
+//! sum of the contact forces on the plough's discs, i.e. the force of the grains on the plough).
+//!
+//! Stages, one file each: `law` (contact law: linear spring–dashpot normal force from e_n,
+//! tangential spring with Coulomb truncation), `neighbours` (cell list → Verlet list with a
+//! skin), `system` (gathered forces, fused velocity-Verlet pass, sleeping), `bed` (pouring and
+//! settling, the settled-bed cache), `plough` (the blade as a row of driven discs), `output`
+//! (dump frames), `run` (the whole `simulate` run), `demo` (the embedded demo scene).
+//!
+//! Geometry (documented choice): the container is three planar walls, the base y = 0 and the
+//! side walls x = 0 and x = `bed_length`, open at the top; walls act on grains only and carry
+//! the same contact law with m_eff = m of the grain. Grain types are 1, 2, … by diameter index,
+//! skipping the plough's type. Time and steps in the dumps count from the plough's start.
+
+pub mod bed;
+pub mod demo;
+pub mod law;
+pub mod neighbours;
+pub mod output;
+pub mod plough;
+pub mod run;
+pub mod system;
+
+pub use demo::demo_scene;
+pub use run::{RunOptions, RunReport, StageStats, simulate};
+pub use system::{Body, Config, SleepRule, System, Wall};
 
 use serde::{Deserialize, Serialize};
 
+/// An error of the built-in DEM.
+#[derive(Debug, thiserror::Error)]
+pub enum DemError {
+    #[error("body {id}: its position, velocity or radius is not finite (radius must be > 0)")]
+    BadBody { id: u64 },
+    #[error(
+        "step {step}: body {id} at ({:.6e}, {:.6e}) left the scene or became non-finite \
+         (the timestep may be too long for the stiffness)",
+        pos[0], pos[1]
+    )]
+    Unstable { step: u64, id: u64, pos: [f64; 2] },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line}: {message}")]
+    BedFile {
+        path: String,
+        line: usize,
+        message: String,
+    },
+    #[error("scene key `{key}`: {message}")]
+    Setting { key: String, message: String },
+    #[error("{what}: {value} is not finite; nothing written")]
+    NonFinite { what: String, value: f64 },
+}
+
+impl DemError {
+    pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> DemError {
+        DemError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+}
+
 /// Settings of the built-in DEM (`[dem]` in the scene); other engines ignore them.
+/// Lengths and times are in the scene's units.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DemSettings {
-    /// Seed of the random bed preparation.
+    /// Seed of the random bed preparation (grain sizes and positions in the pour).
     #[serde(default = "default_seed")]
     pub seed: u64,
+    /// Length of the container (paper, Table 1: 200).
+    #[serde(default = "defaults::bed_length")]
+    pub bed_length: f64,
+    /// Approximate height of the settled bed: the grain count is
+    /// bed_length · bed_height · 0.82 / (mean grain area). Not in Table 1; default twice the
+    /// paper's depth of cut.
+    #[serde(default = "defaults::bed_height")]
+    pub bed_height: f64,
+    /// Time the poured grains are given to fall and settle before the plough starts.
+    #[serde(default = "defaults::settle_time")]
+    pub settle_time: f64,
+    /// Distance the plough travels.
+    #[serde(default = "defaults::travel")]
+    pub travel: f64,
+    /// x of the plough's tip at the start; default: the blade's top one large diameter from the
+    /// left wall.
+    #[serde(default)]
+    pub start_x: Option<f64>,
+    /// Height of the blade above its tip; default 2 × `plough.depth`.
+    #[serde(default)]
+    pub blade_height: Option<f64>,
+    /// Steps between dump frames (default 200: 0.02 time units at Δt = 1e-4, so that
+    /// v_c · interval stays below a grain diameter for v_c ≤ 20).
+    #[serde(default = "defaults::dump_every")]
+    pub dump_every: u64,
+    /// Verlet skin in units of the smallest grain diameter.
+    #[serde(default = "defaults::skin")]
+    pub skin: f64,
+    /// Let grains at rest sleep (not integrated until touched by a moving body).
+    #[serde(default)]
+    pub sleep: bool,
+    /// Sleep threshold speed, in units of √(g d_large).
+    #[serde(default = "defaults::sleep_speed")]
+    pub sleep_speed: f64,
+    /// Time a grain must stay below the sleep speed before it sleeps.
+    #[serde(default = "defaults::sleep_time")]
+    pub sleep_time: f64,
+    /// Worker threads; 0: all cores. Results do not depend on it.
+    #[serde(default)]
+    pub threads: usize,
+    /// Where settled beds are kept for reuse: "auto" ($XDG_CACHE_HOME/espm/beds or
+    /// ~/.cache/espm/beds), "off", or a directory.
+    #[serde(default = "defaults::bed_cache")]
+    pub bed_cache: String,
 }
 
 fn default_seed() -> u64 {
     1
+}
+
+mod defaults {
+    pub fn bed_length() -> f64 {
+        200.0
+    }
+    pub fn bed_height() -> f64 {
+        20.0
+    }
+    pub fn settle_time() -> f64 {
+        8.0
+    }
+    pub fn travel() -> f64 {
+        40.0
+    }
+    pub fn dump_every() -> u64 {
+        200
+    }
+    pub fn skin() -> f64 {
+        0.25
+    }
+    pub fn sleep_speed() -> f64 {
+        0.01
+    }
+    pub fn sleep_time() -> f64 {
+        0.05
+    }
+    pub fn bed_cache() -> String {
+        "auto".to_string()
+    }
 }
 
 impl Default for DemSettings {
@@ -24,6 +166,58 @@ impl Default for DemSettings {
 impl DemSettings {
     /// Checks every value; the error names the key.
     pub fn validate(&self) -> Result<(), (String, String)> {
+        use crate::scene::{non_negative, positive};
+        positive("dem.bed_length", self.bed_length)?;
+        positive("dem.bed_height", self.bed_height)?;
+        non_negative("dem.settle_time", self.settle_time)?;
+        non_negative("dem.travel", self.travel)?;
+        if let Some(x) = self.start_x {
+            positive("dem.start_x", x)?;
+        }
+        if let Some(h) = self.blade_height {
+            positive("dem.blade_height", h)?;
+        }
+        if self.dump_every == 0 {
+            return Err(("dem.dump_every".into(), "must be at least 1 step".into()));
+        }
+        positive("dem.skin", self.skin)?;
+        positive("dem.sleep_speed", self.sleep_speed)?;
+        positive("dem.sleep_time", self.sleep_time)?;
+        if self.bed_cache.is_empty() {
+            return Err((
+                "dem.bed_cache".into(),
+                "is empty (use \"auto\", \"off\" or a directory)".into(),
+            ));
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{Scene, SceneError};
+
+    fn key_of(text: &str) -> String {
+        match Scene::parse(text, "scene.toml") {
+            Err(SceneError::Value { key, .. }) => key,
+            other => panic!("expected a value error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_dem_values_name_their_key() {
+        assert_eq!(key_of("[dem]\nbed_length = 0.0"), "dem.bed_length");
+        assert_eq!(key_of("[dem]\ndump_every = 0"), "dem.dump_every");
+        assert_eq!(key_of("[dem]\nskin = -1.0"), "dem.skin");
+        assert_eq!(key_of("[dem]\nbed_cache = \"\""), "dem.bed_cache");
+        assert_eq!(key_of("[dem]\ntravel = nan"), "dem.travel");
+    }
+
+    #[test]
+    fn dem_table_round_trips_and_rejects_unknown_keys() {
+        let s = Scene::parse("[dem]\nsleep = true\nstart_x = 20.0\n", "x").unwrap();
+        assert!(s.dem.sleep);
+        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+        assert!(Scene::parse("[dem]\nsleeep = true\n", "x").is_err());
     }
 }

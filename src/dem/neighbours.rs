@@ -1,0 +1,211 @@
+//! Broad phase: a Verlet neighbour list with a skin, built from a cell list.
+//!
+//! Inputs: positions, radii and which bodies are driven (plough discs). Output: for every body
+//! the bodies within r_i + r_j + skin (a full list: each pair appears from both sides, so that
+//! forces are gathered per body, never scattered, and sums do not depend on thread
+//! scheduling), with the tangential history of each entry carried over from the previous list.
+//! Driven–driven pairs are excluded. Cost O(N): cells of side 2 r_max + skin, 3×3 stencil.
+
+use rayon::prelude::*;
+
+/// A full neighbour list in compressed rows: body i's neighbours are
+/// `nbr[start[i]..start[i + 1]]`, their tangential histories `xi[...]` (empty without friction).
+#[derive(Debug, Clone, Default)]
+pub struct NeighbourList {
+    pub start: Vec<usize>,
+    pub nbr: Vec<u32>,
+    pub xi: Vec<f64>,
+    /// Positions at build time (the rebuild criterion is a displacement of skin / 2).
+    pub reference: Vec<[f64; 2]>,
+}
+
+/// The neighbours of one body, found from the cell list, with their carried histories.
+struct Row {
+    nbr: Vec<u32>,
+    xi: Vec<f64>,
+}
+
+/// A uniform grid of cells over the bodies' bounding box, items sorted by cell (stable).
+struct Cells {
+    lo: [f64; 2],
+    side: f64,
+    dims: [usize; 2],
+    start: Vec<usize>,
+    items: Vec<u32>,
+}
+
+impl Cells {
+    fn new(pos: &[[f64; 2]], side: f64) -> Cells {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in pos {
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let dims = [0, 1].map(|a| (((hi[a] - lo[a]) / side) as usize + 1).max(1));
+        let mut cells = Cells {
+            lo,
+            side,
+            dims,
+            start: vec![0; dims[0] * dims[1] + 1],
+            items: vec![0; pos.len()],
+        };
+        let keys: Vec<usize> = pos.iter().map(|p| cells.key(p)).collect();
+        for &k in &keys {
+            cells.start[k + 1] += 1;
+        }
+        for c in 0..cells.dims[0] * cells.dims[1] {
+            cells.start[c + 1] += cells.start[c];
+        }
+        let mut fill = cells.start.clone();
+        for (i, &k) in keys.iter().enumerate() {
+            cells.items[fill[k]] = i as u32;
+            fill[k] += 1;
+        }
+        cells
+    }
+
+    fn coord(&self, p: &[f64; 2]) -> [usize; 2] {
+        [0, 1].map(|a| (((p[a] - self.lo[a]) / self.side) as usize).min(self.dims[a] - 1))
+    }
+
+    fn key(&self, p: &[f64; 2]) -> usize {
+        let c = self.coord(p);
+        c[1] * self.dims[0] + c[0]
+    }
+}
+
+/// Inputs of a build.
+pub struct BuildInput<'a> {
+    pub pos: &'a [[f64; 2]],
+    pub radius: &'a [f64],
+    pub driven: &'a [bool],
+    pub skin: f64,
+    /// Keep tangential histories (the law has friction).
+    pub history: bool,
+}
+
+impl NeighbourList {
+    /// Builds the list, carrying histories over from `old` (same body indices).
+    pub fn build(input: &BuildInput, old: &NeighbourList) -> NeighbourList {
+        let n = input.pos.len();
+        let r_max = input.radius.iter().cloned().fold(0.0, f64::max);
+        let cells = Cells::new(input.pos, 2.0 * r_max + input.skin);
+        let rows: Vec<Row> = (0..n)
+            .into_par_iter()
+            .with_min_len(128)
+            .map(|i| Self::row(i, input, &cells, old))
+            .collect();
+        let mut list = NeighbourList {
+            start: Vec::with_capacity(n + 1),
+            nbr: Vec::with_capacity(rows.iter().map(|r| r.nbr.len()).sum()),
+            xi: Vec::new(),
+            reference: input.pos.to_vec(),
+        };
+        list.start.push(0);
+        for row in rows {
+            list.nbr.extend_from_slice(&row.nbr);
+            list.xi.extend_from_slice(&row.xi);
+            list.start.push(list.nbr.len());
+        }
+        list
+    }
+
+    fn row(i: usize, input: &BuildInput, cells: &Cells, old: &NeighbourList) -> Row {
+        let p = input.pos[i];
+        let c = cells.coord(&p);
+        let mut row = Row {
+            nbr: Vec::with_capacity(12),
+            xi: Vec::new(),
+        };
+        let y0 = c[1].saturating_sub(1);
+        let y1 = (c[1] + 1).min(cells.dims[1] - 1);
+        let x0 = c[0].saturating_sub(1);
+        let x1 = (c[0] + 1).min(cells.dims[0] - 1);
+        for cy in y0..=y1 {
+            let base = cy * cells.dims[0];
+            let items = &cells.items[cells.start[base + x0]..cells.start[base + x1 + 1]];
+            for &k in items {
+                let k = k as usize;
+                if k == i || (input.driven[i] && input.driven[k]) {
+                    continue;
+                }
+                let q = input.pos[k];
+                let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+                let cut = input.radius[i] + input.radius[k] + input.skin;
+                if dx * dx + dy * dy < cut * cut {
+                    row.nbr.push(k as u32);
+                }
+            }
+        }
+        if input.history {
+            row.xi = row.nbr.iter().map(|&k| old.history(i, k)).collect();
+        }
+        row
+    }
+
+    /// The tangential history of the pair (i, k), 0 when the pair was not listed.
+    fn history(&self, i: usize, k: u32) -> f64 {
+        if self.xi.is_empty() || i + 1 >= self.start.len() {
+            return 0.0;
+        }
+        let range = self.start[i]..self.start[i + 1];
+        self.nbr[range.clone()]
+            .iter()
+            .position(|&j| j == k)
+            .map_or(0.0, |p| self.xi[range.start + p])
+    }
+
+    /// Number of bodies listed.
+    pub fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    /// True when no body is listed.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_list_holds_exactly_the_pairs_within_the_cutoff() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 500;
+        let pos: Vec<[f64; 2]> = (0..n)
+            .map(|_| [rng.random_range(0.0..20.0), rng.random_range(0.0..10.0)])
+            .collect();
+        let radius: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 0.335 } else { 0.235 })
+            .collect();
+        let driven: Vec<bool> = (0..n).map(|i| i % 7 == 0).collect();
+        let input = BuildInput {
+            pos: &pos,
+            radius: &radius,
+            driven: &driven,
+            skin: 0.1,
+            history: false,
+        };
+        let list = NeighbourList::build(&input, &NeighbourList::default());
+        for i in 0..n {
+            let mut want: Vec<u32> = (0..n)
+                .filter(|&k| {
+                    let d =
+                        ((pos[i][0] - pos[k][0]).powi(2) + (pos[i][1] - pos[k][1]).powi(2)).sqrt();
+                    k != i && !(driven[i] && driven[k]) && d < radius[i] + radius[k] + 0.1
+                })
+                .map(|k| k as u32)
+                .collect();
+            let mut got = list.nbr[list.start[i]..list.start[i + 1]].to_vec();
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "body {i}");
+        }
+    }
+}

@@ -1,0 +1,161 @@
+//! Dump output of the built-in DEM, through the same writer as every other dump
+//! (`crate::dump::write`, LAMMPS style): one `dump.<step>.txt` per output step with the columns
+//! `id type x y vx vy fx fy radius pressure` (the pressure of eq. 5.7, Σ_j F_n,ij / 2πr_i), and
+//! `plough_force.txt` (`step time fx fy`, the force of the grains on the plough: the sum of fx,
+//! fy over the driven discs).
+//!
+//! Values are rounded before writing so that files stay small: positions to 1e-6 (absolute),
+//! velocities, forces and pressures to 7 significant digits; radii exactly. The box is
+//! [0, bed_length] × [0, top] × [−0.5, 0.5] with boundary flags `ff fm pp`.
+
+use super::DemError;
+use super::bed::write_atomically;
+use super::system::System;
+use crate::dump::write::{Style, write_frame};
+use crate::dump::{Boundary, Frame, SimBox};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The columns of every frame.
+pub const COLUMNS: [&str; 10] = [
+    "id", "type", "x", "y", "vx", "vy", "fx", "fy", "radius", "pressure",
+];
+
+/// `v` rounded to `digits` significant digits.
+fn round_sig(v: f64, digits: i32) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let scale = 10f64.powi(digits - 1 - v.abs().log10().floor() as i32);
+    if !scale.is_finite() || scale == 0.0 {
+        return v;
+    }
+    (v * scale).round() / scale
+}
+
+/// `v` rounded to a multiple of 1e-6.
+fn round_fixed(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}
+
+/// The system's step `timestep` as a dump frame.
+pub fn frame(sys: &System, timestep: u64, length: f64) -> Frame {
+    let n = sys.len();
+    let top = (0..n)
+        .map(|i| sys.pos(i)[1] + sys.radius(i))
+        .fold(0.0, f64::max);
+    let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+    Frame {
+        timestep,
+        sim_box: SimBox {
+            lo: [0.0, 0.0, -0.5],
+            hi: [length, top, 0.5],
+            tilt: None,
+            boundary: [
+                (Boundary::Fixed, Boundary::Fixed),
+                (Boundary::Fixed, Boundary::ShrinkMin),
+                (Boundary::Periodic, Boundary::Periodic),
+            ],
+        },
+        columns: COLUMNS.iter().map(|c| c.to_string()).collect(),
+        id: (0..n).map(|i| sys.id(i)).collect(),
+        kind: (0..n).map(|i| sys.kind(i)).collect(),
+        pos: [
+            col(&|i| round_fixed(sys.pos(i)[0])),
+            col(&|i| round_fixed(sys.pos(i)[1])),
+            vec![0.0; n],
+        ],
+        vel: Some([
+            col(&|i| round_sig(sys.vel(i)[0], 7)),
+            col(&|i| round_sig(sys.vel(i)[1], 7)),
+            vec![0.0; n],
+        ]),
+        force: Some([
+            col(&|i| round_sig(sys.force(i)[0], 7)),
+            col(&|i| round_sig(sys.force(i)[1], 7)),
+            vec![0.0; n],
+        ]),
+        radius: Some(col(&|i| sys.radius(i))),
+        extra: vec![(
+            "pressure".to_string(),
+            col(&|i| round_sig(sys.pressure(i), 7)),
+        )],
+    }
+}
+
+/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed).
+pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
+    let path = dir.join(format!("dump.{}.txt", frame.timestep));
+    let mut bytes = Vec::with_capacity(frame.len() * 96);
+    write_frame(&mut bytes, frame, Style::Lammps).map_err(|e| DemError::Io {
+        path: path.display().to_string(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    write_atomically(&path, &bytes)?;
+    Ok(path)
+}
+
+/// The plough's force history, `step time fx fy` per output step.
+#[derive(Debug, Default)]
+pub struct ForceLog {
+    text: String,
+    rows: usize,
+}
+
+impl ForceLog {
+    pub fn new() -> ForceLog {
+        ForceLog {
+            text: "# force of the grains on the plough (sum over its discs), per unit width\n# step time fx fy\n"
+                .to_string(),
+            rows: 0,
+        }
+    }
+
+    /// Adds one row; a non-finite force is an error.
+    pub fn push(&mut self, step: u64, time: f64, f: [f64; 2]) -> Result<(), DemError> {
+        if let Some(&v) = f.iter().find(|v| !v.is_finite()) {
+            return Err(DemError::NonFinite {
+                what: format!("plough force at step {step}"),
+                value: v,
+            });
+        }
+        self.text
+            .push_str(&format!("{step} {time} {} {}\n", f[0], f[1]));
+        self.rows += 1;
+        Ok(())
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Writes `dir/plough_force.txt`.
+    pub fn write(&self, dir: &Path) -> Result<(), DemError> {
+        let path = dir.join("plough_force.txt");
+        let mut bytes = Vec::new();
+        bytes
+            .write_all(self.text.as_bytes())
+            .expect("writing to memory");
+        write_atomically(&path, &bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounding_keeps_the_requested_digits() {
+        assert_eq!(round_sig(1234.56789, 7), 1234.568);
+        assert_eq!(round_sig(-0.000123456789, 3), -0.000123);
+        assert_eq!(round_sig(0.0, 7), 0.0);
+        assert_eq!(round_fixed(51.23456789), 51.234568);
+    }
+
+    #[test]
+    fn a_non_finite_force_is_refused() {
+        let mut log = ForceLog::new();
+        assert!(log.push(0, 0.0, [1.0, f64::NAN]).is_err());
+        assert_eq!(log.rows(), 0);
+    }
+}

@@ -1,0 +1,653 @@
+//! Narrow phase and integration: the state of every disc, the contact forces gathered per
+//! body, and one velocity-Verlet step.
+//!
+//! Inputs: [`Body`]s (grains, and driven discs moved at constant velocity: the plough), planar
+//! [`Wall`]s, a [`Config`] (contact law of `law.rs`, density, gravity −g ŷ, Δt, rotation,
+//! skin, sleeping). Output per step n: positions x^n, velocities v^n, forces f^n (contact forces
+//! plus the weight −m g ŷ for grains; contact forces only for driven discs) and the per-body
+//! normal-force sum Σ_j F_n,ij used by the pressure of eq. 5.7.
+//!
+//! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), fused into one
+//! parallel pass per step: each body reads the current buffer (x^n, v^{n−½}), gathers its
+//! contact forces over its neighbour list, and writes v^{n+½} = v^{n−½} + Δt a^n and
+//! x^{n+1} = x^n + Δt v^{n+½} into the other buffer. Nothing is scattered: pair forces are
+//! computed from both sides with exactly antisymmetric arithmetic, so sums do not depend on
+//! the thread count. Discs have mass ρπr² and moment of inertia m r²/2; driven discs have
+//! infinite mass (m_eff = m of the grain they touch), feel no gravity and no walls.
+//! Without rotation, no angular velocity is stored or integrated.
+
+use super::DemError;
+use super::law::{ContactLaw, contact};
+use super::neighbours::{BuildInput, NeighbourList};
+use rayon::prelude::*;
+
+/// A half-plane wall: bodies live on the side `normal` points to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    /// A point on the wall line.
+    pub origin: [f64; 2],
+    /// Unit normal into the domain.
+    pub normal: [f64; 2],
+}
+
+/// One disc as handed to or taken from a [`System`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body {
+    pub id: u64,
+    /// Atom type written to dumps.
+    pub kind: i64,
+    pub radius: f64,
+    pub pos: [f64; 2],
+    pub vel: [f64; 2],
+    /// Moved at constant `vel` whatever the forces (a plough disc).
+    pub driven: bool,
+}
+
+/// Sleeping: a grain slower than `speed` for `steps` consecutive steps stops being integrated
+/// (its velocity is zeroed and its forces frozen) until a moving body touches it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SleepRule {
+    pub speed: f64,
+    pub steps: u32,
+}
+
+/// Everything but the bodies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    pub law: ContactLaw,
+    /// Grain density (mass per area): m = ρ π r².
+    pub density: f64,
+    /// Magnitude of gravity, along −ŷ.
+    pub gravity: f64,
+    pub dt: f64,
+    pub rotation: bool,
+    pub walls: Vec<Wall>,
+    /// Verlet skin (length).
+    pub skin: f64,
+    pub sleep: Option<SleepRule>,
+}
+
+/// Dynamic state of one body in one buffer.
+#[derive(Debug, Clone, Copy, Default)]
+struct Dyn {
+    x: [f64; 2],
+    /// v^{n−½} (or v⁰ before the first step).
+    v: [f64; 2],
+    /// ω^{n−½}; stays 0 without rotation.
+    w: f64,
+    asleep: bool,
+}
+
+/// What the force pass leaves per body for step n.
+#[derive(Debug, Clone, Copy, Default)]
+struct Load {
+    f: [f64; 2],
+    /// Σ over contacts of the normal force.
+    pn: f64,
+    v_now: [f64; 2],
+    w_now: f64,
+    /// Consecutive steps below the sleep speed.
+    still: u32,
+}
+
+/// Energies at the current step (for verification).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    pub gravitational: f64,
+    /// ½k_nδ² + ½k_tξ² over all contacts (pairs and walls).
+    pub elastic: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.gravitational + self.elastic
+    }
+}
+
+/// Per-body constants.
+#[derive(Debug, Clone)]
+struct Props {
+    id: Vec<u64>,
+    kind: Vec<i64>,
+    radius: Vec<f64>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    weight: Vec<f64>,
+    driven: Vec<bool>,
+}
+
+/// A 2D DEM system at step n, forces of step n known.
+#[derive(Debug, Clone)]
+pub struct System {
+    cfg: Config,
+    props: Props,
+    cur: Vec<Dyn>,
+    nxt: Vec<Dyn>,
+    load: Vec<Load>,
+    list: NeighbourList,
+    /// Tangential history per body and wall (n × max(walls, 1)), used only with friction.
+    wall_xi: Vec<f64>,
+    step: u64,
+    rebuild: bool,
+    rebuilds: u64,
+}
+
+impl System {
+    /// A system at step 0 with the forces of its initial state.
+    pub fn new(cfg: Config, bodies: &[Body]) -> Result<System, DemError> {
+        for b in bodies {
+            let finite = b.pos.iter().chain(&b.vel).all(|v| v.is_finite());
+            if !(finite && b.radius.is_finite() && b.radius > 0.0) {
+                return Err(DemError::BadBody { id: b.id });
+            }
+        }
+        let props = Props::new(&cfg, bodies);
+        let cur: Vec<Dyn> = bodies
+            .iter()
+            .map(|b| Dyn {
+                x: b.pos,
+                v: b.vel,
+                w: 0.0,
+                asleep: false,
+            })
+            .collect();
+        let n = bodies.len();
+        let mut sys = System {
+            wall_xi: vec![0.0; n * cfg.walls.len().max(1)],
+            cfg,
+            props,
+            nxt: cur.clone(),
+            cur,
+            load: vec![Load::default(); n],
+            list: NeighbourList::default(),
+            step: 0,
+            rebuild: true,
+            rebuilds: 0,
+        };
+        sys.build_list()?;
+        sys.pass(0.5);
+        Ok(sys)
+    }
+
+    /// Advances by one step.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        std::mem::swap(&mut self.cur, &mut self.nxt);
+        self.step += 1;
+        if self.rebuild {
+            self.build_list()?;
+        }
+        self.pass(1.0);
+        Ok(())
+    }
+
+    /// Advances by `steps` steps.
+    pub fn run(&mut self, steps: u64) -> Result<(), DemError> {
+        for _ in 0..steps {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    pub fn len(&self) -> usize {
+        self.cur.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.cur.is_empty()
+    }
+    /// The current step n.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// t = n Δt.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.cfg.dt
+    }
+    /// Neighbour-list builds so far.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+    pub fn id(&self, i: usize) -> u64 {
+        self.props.id[i]
+    }
+    pub fn kind(&self, i: usize) -> i64 {
+        self.props.kind[i]
+    }
+    pub fn radius(&self, i: usize) -> f64 {
+        self.props.radius[i]
+    }
+    pub fn driven(&self, i: usize) -> bool {
+        self.props.driven[i]
+    }
+    /// Mass (∞ for a driven disc).
+    pub fn mass(&self, i: usize) -> f64 {
+        1.0 / self.props.inv_mass[i]
+    }
+    /// x^n.
+    pub fn pos(&self, i: usize) -> [f64; 2] {
+        self.cur[i].x
+    }
+    /// v^n.
+    pub fn vel(&self, i: usize) -> [f64; 2] {
+        self.load[i].v_now
+    }
+    /// ω^n (0 without rotation).
+    pub fn omega(&self, i: usize) -> f64 {
+        self.load[i].w_now
+    }
+    /// f^n: contact forces, plus the weight for grains.
+    pub fn force(&self, i: usize) -> [f64; 2] {
+        self.load[i].f
+    }
+    /// Eq. 5.7 in 2D: Σ_j F_n,ij / (2π r_i), contacts with grains, walls and plough alike.
+    pub fn pressure(&self, i: usize) -> f64 {
+        self.load[i].pn / (2.0 * std::f64::consts::PI * self.props.radius[i])
+    }
+    /// Whether body i is asleep at step n.
+    pub fn asleep(&self, i: usize) -> bool {
+        self.cur[i].asleep
+    }
+    /// Sum of f^n over the driven discs: the force of the grains on the plough.
+    pub fn driven_force(&self) -> [f64; 2] {
+        let mut f = [0.0; 2];
+        for i in (0..self.len()).filter(|&i| self.props.driven[i]) {
+            f[0] += self.load[i].f[0];
+            f[1] += self.load[i].f[1];
+        }
+        f
+    }
+
+    /// The bodies at step n (positions x^n, velocities v^n).
+    pub fn bodies(&self) -> Vec<Body> {
+        (0..self.len())
+            .map(|i| Body {
+                id: self.props.id[i],
+                kind: self.props.kind[i],
+                radius: self.props.radius[i],
+                pos: self.cur[i].x,
+                vel: self.load[i].v_now,
+                driven: self.props.driven[i],
+            })
+            .collect()
+    }
+
+    /// Kinetic, gravitational and elastic energy at step n.
+    pub fn energy(&self) -> Energy {
+        let (p, law) = (&self.props, &self.cfg.law);
+        let mut e = Energy {
+            kinetic: 0.0,
+            gravitational: 0.0,
+            elastic: 0.0,
+        };
+        for i in (0..self.len()).filter(|&i| !p.driven[i]) {
+            let (v, m) = (self.load[i].v_now, 1.0 / p.inv_mass[i]);
+            e.kinetic += 0.5 * m * (v[0] * v[0] + v[1] * v[1]);
+            if self.cfg.rotation {
+                e.kinetic += 0.5 * self.load[i].w_now.powi(2) / p.inv_inertia[i];
+            }
+            e.gravitational += p.weight[i] * self.cur[i].x[1];
+            for (w, wall) in self.cfg.walls.iter().enumerate() {
+                let d = wall_distance(wall, self.cur[i].x);
+                if d < p.radius[i] {
+                    e.elastic += 0.5 * law.kn * (p.radius[i] - d).powi(2);
+                    if law.has_friction() {
+                        e.elastic += 0.5
+                            * law.kt
+                            * self.wall_xi[i * self.cfg.walls.len().max(1) + w].powi(2);
+                    }
+                }
+            }
+        }
+        for i in 0..self.len() {
+            for e_idx in self.list.start[i]..self.list.start[i + 1] {
+                let j = self.list.nbr[e_idx] as usize;
+                let (a, b) = (self.cur[i].x, self.cur[j].x);
+                let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                let rs = p.radius[i] + p.radius[j];
+                if d < rs {
+                    // each pair is listed from both sides: half of each
+                    e.elastic += 0.25 * law.kn * (rs - d).powi(2);
+                    if law.has_friction() {
+                        e.elastic += 0.25 * law.kt * self.list.xi[e_idx].powi(2);
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    fn build_list(&mut self) -> Result<(), DemError> {
+        let pos: Vec<[f64; 2]> = self.cur.iter().map(|d| d.x).collect();
+        self.check_bounds(&pos)?;
+        let input = BuildInput {
+            pos: &pos,
+            radius: &self.props.radius,
+            driven: &self.props.driven,
+            skin: self.cfg.skin,
+            history: self.cfg.law.has_friction(),
+        };
+        self.list = NeighbourList::build(&input, &self.list);
+        self.rebuild = false;
+        self.rebuilds += 1;
+        Ok(())
+    }
+
+    /// Every position finite, and the bounding box small enough for a cell list of O(N) cells.
+    fn check_bounds(&self, pos: &[[f64; 2]]) -> Result<(), DemError> {
+        let unstable = |i: usize| DemError::Unstable {
+            step: self.step,
+            id: self.props.id[i],
+            pos: pos[i],
+        };
+        if let Some(i) = pos
+            .iter()
+            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
+            return Err(unstable(i));
+        }
+        let r_max = self.props.radius.iter().cloned().fold(0.0, f64::max);
+        let side = 2.0 * r_max + self.cfg.skin;
+        let limit = (64 * pos.len() + 4096) as f64;
+        let extent = |a: usize| {
+            let (lo, hi) = pos
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+            ((hi - lo) / side + 1.0, lo, hi)
+        };
+        let (nx, ..) = extent(0);
+        let (ny, lo, hi) = extent(1);
+        if nx * ny > limit {
+            let mid = 0.5 * (lo + hi);
+            let far = (0..pos.len())
+                .max_by(|&a, &b| (pos[a][1] - mid).abs().total_cmp(&(pos[b][1] - mid).abs()))
+                .unwrap_or(0);
+            return Err(unstable(far));
+        }
+        Ok(())
+    }
+
+    fn chunk_len(&self) -> usize {
+        (self.len() / (4 * rayon::current_num_threads())).clamp(64, 4096)
+    }
+
+    /// One fused force + integration pass with kick factor 1 (a step) or ½ (the setup).
+    fn pass(&mut self, kick: f64) {
+        let friction = self.cfg.law.has_friction();
+        let rotation = self.cfg.rotation;
+        let sleep = self.cfg.sleep.is_some();
+        let max_disp2 = match (friction, rotation, sleep) {
+            (false, false, false) => self.pass_with::<false, false, false>(kick),
+            (false, false, true) => self.pass_with::<false, false, true>(kick),
+            (false, true, false) => self.pass_with::<false, true, false>(kick),
+            (false, true, true) => self.pass_with::<false, true, true>(kick),
+            (true, false, false) => self.pass_with::<true, false, false>(kick),
+            (true, false, true) => self.pass_with::<true, false, true>(kick),
+            (true, true, false) => self.pass_with::<true, true, false>(kick),
+            (true, true, true) => self.pass_with::<true, true, true>(kick),
+        };
+        let half_skin = 0.5 * self.cfg.skin;
+        self.rebuild = max_disp2 > half_skin * half_skin;
+    }
+
+    fn pass_with<const F: bool, const R: bool, const S: bool>(&mut self, kick: f64) -> f64 {
+        let chunk = self.chunk_len();
+        let n = self.len();
+        let nw = self.cfg.walls.len();
+        let ctx = Pass {
+            cfg: &self.cfg,
+            p: &self.props,
+            cur: &self.cur,
+            start: &self.list.start,
+            nbr: &self.list.nbr,
+            reference: &self.list.reference,
+            kick,
+        };
+        let xi_chunks = split_rows(&mut self.list.xi, &self.list.start, chunk, n, F);
+        let stride = nw.max(1);
+        let wall_chunks = self.wall_xi.par_chunks_mut(chunk * stride);
+        self.nxt
+            .par_chunks_mut(chunk)
+            .zip(self.load.par_chunks_mut(chunk))
+            .zip(xi_chunks.into_par_iter())
+            .zip(wall_chunks)
+            .enumerate()
+            .map(|(c, (((nxt, load), xi), wxi))| {
+                let mut off = 0;
+                let mut max = 0.0f64;
+                for k in 0..nxt.len() {
+                    let i = c * chunk + k;
+                    let len = ctx.start[i + 1] - ctx.start[i];
+                    let row = if F {
+                        &mut xi[off..off + len]
+                    } else {
+                        &mut [][..]
+                    };
+                    off += len;
+                    let wrow = &mut wxi[k * stride..k * stride + nw];
+                    let d2 = ctx.body::<F, R, S>(i, &mut nxt[k], &mut load[k], row, wrow);
+                    max = max.max(d2);
+                }
+                max
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// Splits the per-entry histories into one slice per chunk of bodies (empty slices without
+/// friction).
+fn split_rows<'a>(
+    xi: &'a mut [f64],
+    start: &[usize],
+    chunk: usize,
+    n: usize,
+    history: bool,
+) -> Vec<&'a mut [f64]> {
+    let chunks = n.div_ceil(chunk);
+    if !history {
+        return (0..chunks).map(|_| &mut [][..]).collect();
+    }
+    let mut out = Vec::with_capacity(chunks);
+    let mut rest = xi;
+    for c in 0..chunks {
+        let (lo, hi) = (start[c * chunk], start[((c + 1) * chunk).min(n)]);
+        let (head, tail) = rest.split_at_mut(hi - lo);
+        out.push(head);
+        rest = tail;
+    }
+    out
+}
+
+fn wall_distance(wall: &Wall, x: [f64; 2]) -> f64 {
+    (x[0] - wall.origin[0]) * wall.normal[0] + (x[1] - wall.origin[1]) * wall.normal[1]
+}
+
+impl Props {
+    fn new(cfg: &Config, bodies: &[Body]) -> Props {
+        let mass = |b: &Body| cfg.density * std::f64::consts::PI * b.radius * b.radius;
+        Props {
+            id: bodies.iter().map(|b| b.id).collect(),
+            kind: bodies.iter().map(|b| b.kind).collect(),
+            radius: bodies.iter().map(|b| b.radius).collect(),
+            inv_mass: bodies
+                .iter()
+                .map(|b| if b.driven { 0.0 } else { 1.0 / mass(b) })
+                .collect(),
+            inv_inertia: bodies
+                .iter()
+                .map(|b| {
+                    if b.driven {
+                        0.0
+                    } else {
+                        2.0 / (mass(b) * b.radius * b.radius)
+                    }
+                })
+                .collect(),
+            weight: bodies
+                .iter()
+                .map(|b| if b.driven { 0.0 } else { mass(b) * cfg.gravity })
+                .collect(),
+            driven: bodies.iter().map(|b| b.driven).collect(),
+        }
+    }
+}
+
+/// Read-only view of the current step for the parallel pass.
+struct Pass<'a> {
+    cfg: &'a Config,
+    p: &'a Props,
+    cur: &'a [Dyn],
+    start: &'a [usize],
+    nbr: &'a [u32],
+    reference: &'a [[f64; 2]],
+    kick: f64,
+}
+
+impl Pass<'_> {
+    /// Forces on body i and its update; returns its squared displacement since the list build.
+    #[inline(always)]
+    fn body<const F: bool, const R: bool, const S: bool>(
+        &self,
+        i: usize,
+        out: &mut Dyn,
+        load: &mut Load,
+        xi: &mut [f64],
+        wall_xi: &mut [f64],
+    ) -> f64 {
+        let me = self.cur[i];
+        let nb = &self.nbr[self.start[i]..self.start[i + 1]];
+        if S && me.asleep {
+            if !self.woken(i, nb) {
+                *out = me;
+                load.v_now = [0.0; 2];
+                load.w_now = 0.0;
+                return self.displacement2(i, me.x);
+            }
+            load.still = 0;
+        }
+        let (f, pn, torque) = self.gather::<F, R>(i, &me, nb, xi, wall_xi);
+        let (p, dt, kick) = (self.p, self.cfg.dt, self.kick);
+        let a = [f[0] * p.inv_mass[i], f[1] * p.inv_mass[i]];
+        let mut v = [me.v[0] + kick * dt * a[0], me.v[1] + kick * dt * a[1]];
+        let h = (kick - 0.5) * dt;
+        load.f = f;
+        load.pn = pn;
+        load.v_now = [me.v[0] + h * a[0], me.v[1] + h * a[1]];
+        let mut w = 0.0;
+        if R {
+            let alpha = torque * p.inv_inertia[i];
+            w = me.w + kick * dt * alpha;
+            load.w_now = me.w + h * alpha;
+        }
+        let mut asleep = false;
+        if S && !p.driven[i] {
+            let rule = self.cfg.sleep.as_ref().expect("sleep rule when S");
+            let s2 = load.v_now[0].powi(2) + load.v_now[1].powi(2);
+            load.still = if s2 < rule.speed * rule.speed {
+                load.still + 1
+            } else {
+                0
+            };
+            asleep = load.still >= rule.steps;
+        }
+        let x = if asleep {
+            v = [0.0; 2];
+            w = 0.0;
+            me.x
+        } else {
+            [me.x[0] + dt * v[0], me.x[1] + dt * v[1]]
+        };
+        *out = Dyn { x, v, w, asleep };
+        self.displacement2(i, x)
+    }
+
+    fn displacement2(&self, i: usize, x: [f64; 2]) -> f64 {
+        let r = self.reference[i];
+        (x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2)
+    }
+
+    /// A sleeping body wakes when an awake body that is driven or moving touches it.
+    fn woken(&self, i: usize, nb: &[u32]) -> bool {
+        let rule = self.cfg.sleep.as_ref().expect("sleep rule");
+        let me = &self.cur[i];
+        nb.iter().any(|&j| {
+            let j = j as usize;
+            let o = &self.cur[j];
+            let moving =
+                self.p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
+            let rs = self.p.radius[i] + self.p.radius[j];
+            !o.asleep && moving && (me.x[0] - o.x[0]).powi(2) + (me.x[1] - o.x[1]).powi(2) < rs * rs
+        })
+    }
+
+    /// Contact forces (plus weight) on body i, its Σ F_n and its torque.
+    #[inline(always)]
+    fn gather<const F: bool, const R: bool>(
+        &self,
+        i: usize,
+        me: &Dyn,
+        nb: &[u32],
+        xi: &mut [f64],
+        wall_xi: &mut [f64],
+    ) -> ([f64; 2], f64, f64) {
+        let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
+        let ri = p.radius[i];
+        let inv_i = p.inv_mass[i];
+        let mut f = [0.0, -p.weight[i]];
+        let (mut pn, mut torque) = (0.0, 0.0);
+        for (k, &j) in nb.iter().enumerate() {
+            let j = j as usize;
+            let o = &self.cur[j];
+            let dx = [me.x[0] - o.x[0], me.x[1] - o.x[1]];
+            let d2 = dx[0] * dx[0] + dx[1] * dx[1];
+            let rs = ri + p.radius[j];
+            if d2 >= rs * rs {
+                if F {
+                    xi[k] = 0.0;
+                }
+                continue;
+            }
+            let dist = d2.sqrt();
+            let n = [dx[0] / dist, dx[1] / dist];
+            let dv = [me.v[0] - o.v[0], me.v[1] - o.v[1]];
+            let spin = if R {
+                ri * me.w + p.radius[j] * o.w
+            } else {
+                0.0
+            };
+            let sqrt_meff = (1.0 / (inv_i + p.inv_mass[j])).sqrt();
+            let hist = if F { Some(&mut xi[k]) } else { None };
+            let c = contact(law, n, rs - dist, dv, spin, sqrt_meff, hist, dt);
+            f[0] += c.f[0];
+            f[1] += c.f[1];
+            pn += c.normal;
+            if R {
+                torque -= ri * c.tangential;
+            }
+        }
+        if !p.driven[i] {
+            for (w, wall) in self.cfg.walls.iter().enumerate() {
+                let d = wall_distance(wall, me.x);
+                if d >= ri {
+                    if F {
+                        wall_xi[w] = 0.0;
+                    }
+                    continue;
+                }
+                let spin = if R { ri * me.w } else { 0.0 };
+                let hist = if F { Some(&mut wall_xi[w]) } else { None };
+                let sqrt_meff = (1.0 / inv_i).sqrt();
+                let c = contact(law, wall.normal, ri - d, me.v, spin, sqrt_meff, hist, dt);
+                f[0] += c.f[0];
+                f[1] += c.f[1];
+                pn += c.normal;
+                if R {
+                    torque -= ri * c.tangential;
+                }
+            }
+        }
+        (f, pn, torque)
+    }
+}
