@@ -2,9 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
-pub mod correct;
 pub mod compare;
+pub mod correct;
 pub mod pipeline;
+pub mod simulate;
 pub mod spline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
@@ -25,6 +26,8 @@ pub enum Command {
     Spline(spline::Args),
     /// e_rel (eq. 4.5) between the fields of runs on one grid.
     Compare(compare::Args),
+    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    Simulate(simulate::Args),
 }
 
 /// Runs the command line's request.
@@ -34,5 +37,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Correct(a)) => correct::run(a),
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
     }
 }
