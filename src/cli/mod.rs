@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod compare;
+pub mod correct;
 pub mod pipeline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
@@ -19,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// e_rel (eq. 4.5) between the fields of runs on one grid.
     Compare(compare::Args),
+    /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
+    Correct(correct::Args),
 }
 
 /// Runs the command line's request.
@@ -26,5 +29,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Compare(args)) => compare::run(args),
+        Some(Command::Correct(a)) => correct::run(a),
     }
 }
