@@ -23,6 +23,7 @@ pub mod h5;
 pub mod profile;
 pub mod vti;
 
+use crate::atomic_write::partial_name;
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
 use std::path::{Path, PathBuf};
@@ -342,21 +343,20 @@ impl From<&Kinematics> for FieldSet {
     }
 }
 
-/// Writes a file through `write` under a temporary name beside `path`, then renames it to
-/// `path`; removes the temporary file when `write` or the rename fails.
+/// Writes a file through `write` under the temporary name [`partial_name`] beside `path`,
+/// then renames it to `path`; removes the temporary file when `write` or the rename fails.
+/// (The closure form lets libhdf5 write the temporary file itself.)
 fn write_atomically(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), OutputError>,
 ) -> Result<(), OutputError> {
-    let name = path.file_name().ok_or_else(|| OutputError::Format {
-        path: path.to_path_buf(),
-        message: "not a file name".to_string(),
-    })?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
+    if path.file_name().is_none() {
+        return Err(OutputError::Format {
+            path: path.to_path_buf(),
+            message: "not a file name".to_string(),
+        });
+    }
+    let tmp = partial_name(path);
     let result = write(&tmp).and_then(|()| {
         std::fs::rename(&tmp, path).map_err(|source| OutputError::Io {
             path: path.to_path_buf(),
