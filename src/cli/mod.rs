@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod field;
 pub mod pipeline;
 pub mod simulate;
 pub mod spline;
@@ -20,6 +21,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The kinetics on a velocity field given on the grid (PIV, another code), skipping dumps.
+    Field(field::Args),
     /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
     Correct(correct::Args),
     /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Field(a)) => field::run(a),
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),

@@ -3,4 +3,5 @@
 pub mod collect;
 
 pub use collect::{CollectSettings, Collected, FrameSource, collect};
+pub mod post;
 pub mod velocity_csv;
