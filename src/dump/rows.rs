@@ -1,0 +1,672 @@
+//! The pure parsing core: atom rows of a frame into a [`Frame`], from bytes in memory.
+//!
+//! [`parse_frame`] reads one frame (header and rows) from the start of a byte slice;
+//! [`Assembler`] joins several pieces of one timestep (per-processor files) into one frame.
+//! Rows are parsed in one pass (fast-float2 for reals, a hand loop for integers); only a row
+//! that fails is looked at again, to say what is wrong with it. Nothing is allocated beyond
+//! what the text can hold: a row takes at least two bytes per column, so an absurd
+//! `NUMBER OF ATOMS` reserves no more than the bytes that follow allow.
+
+use super::columns::{PosStyle, Role, role};
+use super::error::{ParseError, ParseErrorKind};
+use super::frame::Frame;
+use super::header::{Header, describe, parse_header};
+
+/// Where the values of one column go.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Slot {
+    Id,
+    Type,
+    /// Index of a real-valued column buffer.
+    Float(usize),
+}
+
+/// How the columns of an `ITEM: ATOMS` line fill a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    names: Vec<String>,
+    slots: Vec<Slot>,
+    /// Name of each real-valued buffer.
+    float_names: Vec<String>,
+    has_type: bool,
+    pos_style: PosStyle,
+    pos: [Option<usize>; 3],
+    vel: Option<[Option<usize>; 3]>,
+    force: Option<[Option<usize>; 3]>,
+    /// Buffer of the radius, and whether it holds diameters.
+    radius: Option<(usize, bool)>,
+    extra: Vec<usize>,
+}
+
+impl Layout {
+    /// The layout of `names`; an error when id or the positions are missing.
+    pub fn new(names: &[String]) -> Result<Layout, ParseErrorKind> {
+        for (i, n) in names.iter().enumerate() {
+            if names[..i].contains(n) {
+                return Err(ParseErrorKind::DuplicateColumn(n.clone()));
+            }
+        }
+        let roles: Vec<Role> = names.iter().map(|n| role(n)).collect();
+        let find = |r: Role| roles.iter().position(|&x| x == r);
+        let pos_style = PosStyle::ALL
+            .into_iter()
+            .find(|&s| find(Role::Pos(s, 0)).is_some() && find(Role::Pos(s, 1)).is_some());
+        let has_id = find(Role::Id).is_some();
+        let Some(pos_style) = pos_style.filter(|_| has_id) else {
+            return Err(missing(has_id, pos_style.is_some(), names));
+        };
+        let mut slots = Vec::with_capacity(names.len());
+        let mut float_names = Vec::new();
+        let mut float_of = vec![None; names.len()];
+        for (i, r) in roles.iter().enumerate() {
+            slots.push(match r {
+                Role::Id => Slot::Id,
+                Role::Type => Slot::Type,
+                _ => {
+                    float_of[i] = Some(float_names.len());
+                    float_names.push(names[i].clone());
+                    Slot::Float(float_names.len() - 1)
+                }
+            });
+        }
+        let buf = |r: Role| find(r).and_then(|i| float_of[i]);
+        let triple = |f: fn(usize) -> Role| {
+            let t = [buf(f(0)), buf(f(1)), buf(f(2))];
+            (t[0].is_some() && t[1].is_some()).then_some(t)
+        };
+        let radius = buf(Role::Radius)
+            .map(|k| (k, false))
+            .or_else(|| buf(Role::Diameter).map(|k| (k, true)));
+        let mut layout = Layout {
+            names: names.to_vec(),
+            slots,
+            float_names,
+            has_type: find(Role::Type).is_some(),
+            pos_style,
+            pos: [0, 1, 2].map(|a| buf(Role::Pos(pos_style, a))),
+            vel: triple(Role::Vel),
+            force: triple(Role::Force),
+            radius,
+            extra: Vec::new(),
+        };
+        layout.extra = (0..layout.float_names.len())
+            .filter(|&k| !layout.assigned(k))
+            .collect();
+        Ok(layout)
+    }
+
+    /// Whether buffer `k` fills a named field of the frame.
+    fn assigned(&self, k: usize) -> bool {
+        let some = Some(k);
+        self.pos.contains(&some)
+            || self.vel.is_some_and(|v| v.contains(&some))
+            || self.force.is_some_and(|f| f.contains(&some))
+            || self.radius.is_some_and(|(r, _)| r == k)
+    }
+
+    /// Column names, in header order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+}
+
+/// The error for a header without id or positions.
+fn missing(has_id: bool, has_pos: bool, names: &[String]) -> ParseErrorKind {
+    let mut missing = Vec::new();
+    if !has_id {
+        missing.push("`id`");
+    }
+    if !has_pos {
+        missing.push("positions (`x y`, `xu yu`, `xs ys` or `xsu ysu`)");
+    }
+    ParseErrorKind::MissingColumns {
+        missing: missing.join(" and "),
+        present: names.join(" "),
+    }
+}
+
+/// Column buffers filled row by row.
+#[derive(Debug, Default)]
+struct Sink {
+    id: Vec<u64>,
+    kind: Vec<i64>,
+    floats: Vec<Vec<f64>>,
+}
+
+impl Sink {
+    fn new(layout: &Layout, pool: &mut Vec<Vec<f64>>) -> Sink {
+        Sink {
+            id: Vec::new(),
+            kind: Vec::new(),
+            floats: (0..layout.float_names.len())
+                .map(|_| pool.pop().unwrap_or_default())
+                .collect(),
+        }
+    }
+
+    fn reserve(&mut self, rows: usize) {
+        self.id.reserve(rows);
+        self.kind.reserve(rows);
+        for f in &mut self.floats {
+            f.reserve(rows);
+        }
+    }
+}
+
+/// Parses one frame from the start of `bytes` into `frame` (refilling its buffers); returns
+/// the bytes used (the next frame, if any, starts there). `first_line` numbers the first line.
+pub fn parse_frame(bytes: &[u8], first_line: u64, frame: &mut Frame) -> Result<usize, ParseError> {
+    let mut asm = Assembler::new(frame);
+    let used = asm.add_piece(bytes, first_line)?;
+    let rows_line = first_line + asm.header_lines[0];
+    if let Some((first, dup)) = asm.first_duplicate() {
+        let id = asm.sink.id[dup];
+        return Err(ParseError::new(
+            rows_line + dup as u64,
+            ParseErrorKind::DuplicateId {
+                id,
+                first_line: rows_line + first as u64,
+            },
+        ));
+    }
+    asm.finish(frame);
+    Ok(used)
+}
+
+/// Joins the pieces of one timestep (per-processor files, or frames of per-rank files).
+#[derive(Debug, Default)]
+pub struct Assembler {
+    pool: Vec<Vec<f64>>,
+    first: Option<(Header, Layout)>,
+    sink: Sink,
+    /// Header lines of each piece, and the row count before it.
+    header_lines: Vec<u64>,
+    starts: Vec<usize>,
+}
+
+impl Assembler {
+    /// Starts a frame, taking `frame`'s buffers for reuse.
+    pub fn new(frame: &mut Frame) -> Assembler {
+        Assembler {
+            pool: recycle(frame),
+            ..Assembler::default()
+        }
+    }
+
+    /// Parses one piece from the start of `bytes`; returns the bytes used.
+    pub fn add_piece(&mut self, bytes: &[u8], first_line: u64) -> Result<usize, ParseError> {
+        let header = parse_header(bytes, first_line)?;
+        let atoms_line = first_line + header.lines - 1;
+        match &self.first {
+            None => {
+                let layout =
+                    Layout::new(&header.columns).map_err(|k| ParseError::new(atoms_line, k))?;
+                self.sink = Sink::new(&layout, &mut self.pool);
+                self.first = Some((header.clone(), layout));
+            }
+            Some((_, layout)) if layout.names != header.columns => {
+                return Err(ParseError::new(
+                    atoms_line,
+                    ParseErrorKind::PieceColumns {
+                        expected: layout.names.join(" "),
+                    },
+                ));
+            }
+            Some(_) => {}
+        }
+        let (_, layout) = self.first.as_ref().expect("set above");
+        self.header_lines.push(header.lines);
+        self.starts.push(self.sink.id.len());
+        let rows_line = first_line + header.lines;
+        let body = &bytes[header.len..];
+        let end = parse_rows(body, header.natoms, layout, &mut self.sink, rows_line)?;
+        let end = check_end(body, end, header.natoms, rows_line)?;
+        Ok(header.len + end)
+    }
+
+    /// The piece holding row `row` of the assembled frame, and the row's index in it.
+    pub fn locate(&self, row: usize) -> (usize, usize) {
+        let piece = self.starts.partition_point(|&s| s <= row) - 1;
+        (piece, row - self.starts[piece])
+    }
+
+    /// Header lines of piece `p`.
+    pub fn header_lines(&self, p: usize) -> u64 {
+        self.header_lines[p]
+    }
+
+    /// Indices (earlier, later) of a repeated atom id, if any.
+    pub fn first_duplicate(&self) -> Option<(usize, usize)> {
+        first_duplicate(&self.sink.id)
+    }
+
+    /// The atom id at assembled row `row`.
+    pub fn id(&self, row: usize) -> u64 {
+        self.sink.id[row]
+    }
+
+    /// Moves the assembled columns into `frame`, converting scaled positions and diameters.
+    pub fn finish(mut self, frame: &mut Frame) {
+        let Some((header, layout)) = self.first.take() else {
+            return;
+        };
+        let n = self.sink.id.len();
+        let mut pool = std::mem::take(&mut self.pool);
+        let mut take = |k: Option<usize>, sink: &mut Sink| match k {
+            Some(k) => std::mem::take(&mut sink.floats[k]),
+            None => {
+                let mut v = pool.pop().unwrap_or_default();
+                v.clear();
+                v.resize(n, 0.0);
+                v
+            }
+        };
+        let sink = &mut self.sink;
+        frame.pos = layout.pos.map(|k| take(k, sink));
+        frame.vel = layout.vel.map(|t| t.map(|k| take(k, sink)));
+        frame.force = layout.force.map(|t| t.map(|k| take(k, sink)));
+        frame.radius = layout.radius.map(|(k, diameter)| {
+            let mut r = take(Some(k), sink);
+            if diameter {
+                r.iter_mut().for_each(|d| *d *= 0.5);
+            }
+            r
+        });
+        frame.extra = layout
+            .extra
+            .iter()
+            .map(|&k| (layout.float_names[k].clone(), take(Some(k), sink)))
+            .collect();
+        frame.kind = std::mem::take(&mut sink.kind);
+        if !layout.has_type {
+            frame.kind.clear();
+            frame.kind.resize(n, 1);
+        }
+        frame.id = std::mem::take(&mut sink.id);
+        frame.timestep = header.timestep;
+        frame.sim_box = header.sim_box;
+        frame.columns = header.columns;
+        if layout.pos_style.scaled() {
+            unscale(frame);
+        }
+    }
+}
+
+/// Empties `frame`, handing back its real-valued buffers for reuse.
+fn recycle(frame: &mut Frame) -> Vec<Vec<f64>> {
+    let mut pool: Vec<Vec<f64>> = std::mem::take(&mut frame.pos).into();
+    pool.extend(frame.vel.take().into_iter().flatten());
+    pool.extend(frame.force.take().into_iter().flatten());
+    pool.extend(frame.radius.take());
+    pool.extend(frame.extra.drain(..).map(|(_, v)| v));
+    pool.iter_mut().for_each(Vec::clear);
+    frame.id.clear();
+    frame.kind.clear();
+    pool
+}
+
+/// Scaled positions to absolute ones, through the (possibly triclinic) box.
+fn unscale(frame: &mut Frame) {
+    let [x, y, z] = &mut frame.pos;
+    for i in 0..x.len() {
+        let r = frame.sim_box.unscale([x[i], y[i], z[i]]);
+        (x[i], y[i], z[i]) = (r[0], r[1], r[2]);
+    }
+}
+
+/// Indices (earlier, later) of the first repeated value of `ids`.
+pub fn first_duplicate(ids: &[u64]) -> Option<(usize, usize)> {
+    let max = ids.iter().copied().max()?;
+    let later = if max / 64 <= ids.len() as u64 + 1 {
+        let mut seen = vec![0u64; (max / 64 + 1) as usize];
+        ids.iter().position(|&id| {
+            let (w, b) = ((id / 64) as usize, 1u64 << (id % 64));
+            let dup = seen[w] & b != 0;
+            seen[w] |= b;
+            dup
+        })?
+    } else {
+        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+        order.sort_unstable_by_key(|&i| (ids[i as usize], i));
+        order
+            .windows(2)
+            .filter(|w| ids[w[0] as usize] == ids[w[1] as usize])
+            .map(|w| w[1] as usize)
+            .min()?
+    };
+    let earlier = ids.iter().position(|&id| id == ids[later])?;
+    Some((earlier, later))
+}
+
+/// Parses `n` rows from the start of `bytes`; returns the position after them.
+fn parse_rows(
+    bytes: &[u8],
+    n: u64,
+    layout: &Layout,
+    sink: &mut Sink,
+    first_line: u64,
+) -> Result<usize, ParseError> {
+    let fit = bytes.len() / (2 * layout.slots.len());
+    sink.reserve(n.min(fit as u64) as usize);
+    let mut pos = 0;
+    for r in 0..n {
+        match parse_row(bytes, pos, &layout.slots, sink) {
+            Some(next) => pos = next,
+            None => return Err(diagnose(bytes, pos, layout, n, r, first_line + r)),
+        }
+    }
+    Ok(pos)
+}
+
+#[inline(always)]
+fn is_blank(b: u8) -> bool {
+    b == b' ' || b == b'\t'
+}
+
+/// One row from `pos`; the position after its newline, or `None` when anything is off.
+#[inline]
+fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> Option<usize> {
+    for slot in slots {
+        while pos < bytes.len() && is_blank(bytes[pos]) {
+            pos += 1;
+        }
+        let rest = bytes.get(pos..)?;
+        let used = match *slot {
+            Slot::Float(k) => {
+                let (v, used) = fast_float2::parse_partial::<f64, _>(rest).ok()?;
+                if !v.is_finite() {
+                    return None;
+                }
+                sink.floats[k].push(v);
+                used
+            }
+            Slot::Id => {
+                let (v, used) = parse_uint(rest)?;
+                sink.id.push(v);
+                used
+            }
+            Slot::Type => {
+                let (v, used) = parse_int(rest)?;
+                sink.kind.push(v);
+                used
+            }
+        };
+        pos += used;
+        if !matches!(bytes.get(pos), Some(b' ' | b'\t' | b'\r' | b'\n')) {
+            return None;
+        }
+    }
+    while matches!(bytes.get(pos), Some(b' ' | b'\t' | b'\r')) {
+        pos += 1;
+    }
+    (bytes.get(pos) == Some(&b'\n')).then_some(pos + 1)
+}
+
+/// An unsigned decimal integer at the start of `b`: (value, digits used).
+#[inline]
+fn parse_uint(b: &[u8]) -> Option<(u64, usize)> {
+    let mut v: u64 = 0;
+    let mut i = 0;
+    while let Some(&c) = b.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        v = v.checked_mul(10)?.checked_add(d as u64)?;
+        i += 1;
+    }
+    (i > 0).then_some((v, i))
+}
+
+/// A signed decimal integer at the start of `b`.
+#[inline]
+fn parse_int(b: &[u8]) -> Option<(i64, usize)> {
+    let (neg, skip) = match b.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
+    };
+    let (v, used) = parse_uint(&b[skip..])?;
+    let v = i64::try_from(v).ok()?;
+    Some((if neg { -v } else { v }, used + skip))
+}
+
+/// After `n` rows: the end of the text, trailing blank space, or the next header.
+fn check_end(bytes: &[u8], pos: usize, n: u64, line: u64) -> Result<usize, ParseError> {
+    let rest = &bytes[pos..];
+    if rest.starts_with(b"ITEM:") {
+        Ok(pos)
+    } else if rest.iter().all(u8::is_ascii_whitespace) {
+        Ok(bytes.len())
+    } else {
+        Err(ParseError::new(
+            line + n,
+            ParseErrorKind::TooManyRows { expected: n },
+        ))
+    }
+}
+
+/// What is wrong with the row at `start` (row `r` of `n`, at `line`).
+fn diagnose(bytes: &[u8], start: usize, layout: &Layout, n: u64, r: u64, line: u64) -> ParseError {
+    let at = |kind| ParseError::new(line, kind);
+    let rest = &bytes[start..];
+    let Some(end) = memchr::memchr(b'\n', rest) else {
+        return at(ParseErrorKind::Truncated {
+            expected: n,
+            found: r,
+        });
+    };
+    let row = &rest[..end];
+    if row.starts_with(b"ITEM:") {
+        return at(ParseErrorKind::TooFewRows {
+            expected: n,
+            found: r,
+        });
+    }
+    let shown = describe(row);
+    if shown.starts_with("binary") {
+        return at(ParseErrorKind::Header {
+            expected: "an atom row",
+            found: shown,
+        });
+    }
+    let fields: Vec<&[u8]> = row
+        .split(|&b| is_blank(b) || b == b'\r')
+        .filter(|f| !f.is_empty())
+        .collect();
+    for (field, (slot, name)) in fields.iter().zip(layout.slots.iter().zip(&layout.names)) {
+        if let Some(kind) = field_error(field, *slot, name) {
+            return at(kind);
+        }
+    }
+    at(ParseErrorKind::FieldCount {
+        expected: layout.slots.len(),
+        found: fields.len(),
+    })
+}
+
+/// What is wrong with one field, if anything.
+fn field_error(field: &[u8], slot: Slot, column: &str) -> Option<ParseErrorKind> {
+    let text = String::from_utf8_lossy(&field[..field.len().min(40)]).into_owned();
+    let column = column.to_string();
+    match slot {
+        Slot::Float(_) => match fast_float2::parse::<f64, _>(field) {
+            Ok(v) if v.is_finite() => None,
+            Ok(_) => Some(ParseErrorKind::NonFinite { column, text }),
+            Err(_) => Some(ParseErrorKind::BadNumber { column, text }),
+        },
+        Slot::Id => match parse_uint(field) {
+            Some((_, used)) if used == field.len() => None,
+            _ => Some(ParseErrorKind::BadInteger { column, text }),
+        },
+        Slot::Type => match parse_int(field) {
+            Some((_, used)) if used == field.len() => None,
+            _ => Some(ParseErrorKind::BadInteger { column, text }),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n3\n\
+        ITEM: BOX BOUNDS pp ff pp\n0 10\n0 20\n-0.5 0.5\n";
+
+    fn frame_of(text: &str) -> Result<Frame, ParseError> {
+        let mut f = Frame::default();
+        parse_frame(text.as_bytes(), 1, &mut f).map(|_| f)
+    }
+
+    fn err_of(text: &str) -> ParseError {
+        frame_of(text).expect_err("bad input must fail")
+    }
+
+    #[test]
+    fn columns_in_any_order_with_extras() {
+        let text = format!(
+            "{HEAD}ITEM: ATOMS vy y c_p[1] id diameter x vx type \n\
+             -1.5 2.5e+00 7 3 0.67 1.25 0.5 2 \n0 4 8 1 0.47 9.75 -2 1 \n1e-3 0 9 2 1 0 0 1 \n"
+        );
+        let f = frame_of(&text).unwrap();
+        assert_eq!(f.timestep, 100);
+        assert_eq!(f.id, [3, 1, 2]);
+        assert_eq!(f.kind, [2, 1, 1]);
+        assert_eq!(
+            f.pos,
+            [vec![1.25, 9.75, 0.0], vec![2.5, 4.0, 0.0], vec![0.0; 3]]
+        );
+        assert_eq!(f.vel.as_ref().unwrap()[1], [-1.5, 0.0, 1e-3]);
+        assert_eq!(f.vel.as_ref().unwrap()[2], [0.0; 3]);
+        assert_eq!(f.radius.as_deref(), Some(&[0.335, 0.235, 0.5][..]));
+        assert_eq!(f.extra("c_p[1]"), Some(&[7.0, 8.0, 9.0][..]));
+        assert!(f.force.is_none());
+        assert_eq!(f.columns.len(), 8);
+    }
+
+    #[test]
+    fn scaled_triclinic_positions_become_absolute() {
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\n\
+            ITEM: BOX BOUNDS xy xz yz pp pp pp\n0 12.5 2\n-1 10 0.5\n0 4 -1\n\
+            ITEM: ATOMS id xs ys zs\n1 0.5 0.5 0.25\n";
+        let f = frame_of(text).unwrap();
+        // xy = 2, xz = 0.5, yz = -1; box [0, 10] × [0, 10] × [0, 4] inside those bounds.
+        let expected = [0.5 * 10.0 + 0.5 * 2.0 + 0.25 * 0.5, 5.0 - 0.25, 1.0];
+        for (p, e) in f.pos.iter().zip(expected) {
+            assert!((p[0] - e).abs() < 1e-12, "{:?}", f.pos);
+        }
+        assert_eq!(f.kind, [1]);
+    }
+
+    #[test]
+    fn lone_components_are_kept_as_extras() {
+        let text = format!(
+            "{HEAD}ITEM: ATOMS id x y vx fz xu\n1 1 1 5 6 11\n2 2 2 5 6 12\n3 3 3 5 6 13\n"
+        );
+        let f = frame_of(&text).unwrap();
+        assert!(f.vel.is_none() && f.force.is_none());
+        assert_eq!(f.extra("vx"), Some(&[5.0; 3][..]));
+        assert_eq!(f.extra("xu"), Some(&[11.0, 12.0, 13.0][..]));
+    }
+
+    #[test]
+    fn consecutive_frames_and_buffer_reuse() {
+        let one = format!("{HEAD}ITEM: ATOMS id x y z radius\n1 1 1 0 1\n2 2 2 0 1\n3 3 3 0 1\n");
+        let two = one
+            .replace("\n100\n", "\n200\n")
+            .replace(" radius", "")
+            .replace(" 0 1\n", " 0\n");
+        let text = format!("{one}{two}");
+        let mut f = Frame::default();
+        let used = parse_frame(text.as_bytes(), 1, &mut f).unwrap();
+        assert_eq!(
+            (used, f.timestep, f.radius.is_some()),
+            (one.len(), 100, true)
+        );
+        let used2 = parse_frame(&text.as_bytes()[used..], 13, &mut f).unwrap();
+        assert_eq!((used + used2, f.timestep), (text.len(), 200));
+        assert!(f.radius.is_none());
+        assert_eq!(f.pos[1], [1.0, 2.0, 3.0]);
+    }
+
+    #[test]
+    fn bad_rows_name_their_line() {
+        let ok = format!("{HEAD}ITEM: ATOMS id type x y\n1 1 0.5 0.5\n2 1 1.5 0.5\n3 1 2.5 0.5\n");
+        assert!(frame_of(&ok).is_ok());
+        let cases: [(&str, &str, u64, &str); 8] = [
+            ("2 1 1.5 0.5\n", "2 1 1.5 0.5x\n", 11, "not a number"),
+            ("2 1 1.5 0.5\n", "2 1 nan 0.5\n", 11, "not a finite"),
+            ("2 1 1.5 0.5\n", "2 1 1.5 -inf\n", 11, "not a finite"),
+            ("2 1 1.5 0.5\n", "2 1.0 1.5 0.5\n", 11, "not an integer"),
+            ("2 1 1.5 0.5\n", "-2 1 1.5 0.5\n", 11, "not an integer"),
+            ("2 1 1.5 0.5\n", "2 1 1.5\n", 11, "holds 3 values"),
+            ("2 1 1.5 0.5\n", "2 1 1.5 0.5 7\n", 11, "holds 5 values"),
+            (
+                "2 1 1.5 0.5\n",
+                "1 1 1.5 0.5\n",
+                11,
+                "appears twice (first at line 10)",
+            ),
+        ];
+        for (from, to, line, msg) in cases {
+            let e = err_of(&ok.replace(from, to));
+            assert_eq!(e.line, line, "{to}: {e}");
+            assert!(e.to_string().contains(msg), "{to}: {e}");
+        }
+    }
+
+    #[test]
+    fn counts_that_disagree_with_the_rows() {
+        let ok = format!("{HEAD}ITEM: ATOMS id x y\n1 0.5 0.5\n2 1.5 0.5\n3 2.5 0.5\n");
+        let e = err_of(&ok[..ok.len() - 1]);
+        assert!(e.is_truncation() && e.line == 12, "{e}");
+        let e = err_of(&ok[..ok.len() - 5]);
+        assert!(e.is_truncation(), "{e}");
+        let e = err_of(&ok.replace("\n3 2.5 0.5\n", "\n"));
+        assert!(
+            e.is_truncation() && e.to_string().contains("after 2 complete rows"),
+            "{e}"
+        );
+        let e = err_of(&format!("{ok}4 0 0\n"));
+        assert_eq!(e.kind, ParseErrorKind::TooManyRows { expected: 3 });
+        assert_eq!(e.line, 13);
+        let short = ok.replace("\n3 2.5 0.5\n", "\n");
+        let e = err_of(&format!("{short}{ok}"));
+        assert_eq!(
+            e.kind,
+            ParseErrorKind::TooFewRows {
+                expected: 3,
+                found: 2
+            }
+        );
+        assert_eq!(e.line, 12);
+        let huge = ok.replace("ATOMS\n3\n", "ATOMS\n1000000000000000\n");
+        let e = err_of(&huge);
+        assert!(
+            e.is_truncation() && e.to_string().contains("1000000000000000"),
+            "{e}"
+        );
+        assert!(frame_of(&format!("{ok}\n  \n")).is_ok());
+    }
+
+    #[test]
+    fn missing_columns_list_what_is_there() {
+        let e = err_of(&format!("{HEAD}ITEM: ATOMS type x z\n"));
+        assert_eq!(e.line, 9);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("`id` and positions") && msg.contains("type x z"),
+            "{msg}"
+        );
+        let e = err_of(&format!("{HEAD}ITEM: ATOMS id x x y\n"));
+        assert_eq!(e.kind, ParseErrorKind::DuplicateColumn("x".into()));
+    }
+
+    #[test]
+    fn duplicates_found_by_bitmap_and_by_sort() {
+        assert_eq!(first_duplicate(&[5, 1, 9, 1, 5]), Some((1, 3)));
+        assert_eq!(first_duplicate(&[1 << 60, 3, 1 << 60]), Some((0, 2)));
+        assert_eq!(first_duplicate(&[1 << 60, 3, 7]), None);
+        assert_eq!(first_duplicate(&[]), None);
+    }
+}
