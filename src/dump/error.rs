@@ -70,7 +70,7 @@ pub enum DumpError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{}:{}", path.display(), source)]
+    #[error("{}:{}: {}", path.display(), source.line, source.kind)]
     Parse { path: PathBuf, source: ParseError },
     #[error("{}:{line}: atom id {id} appears twice in timestep {timestep} (first at {}:{first_line})", path.display(), first.display())]
     DuplicateId {

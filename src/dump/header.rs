@@ -114,7 +114,16 @@ impl<'a> Lines<'a> {
     fn next(&mut self) -> Result<&'a [u8], ParseError> {
         let rest = &self.bytes[self.pos..];
         let Some(end) = memchr::memchr(b'\n', rest) else {
-            return Err(ParseError::new(self.line, ParseErrorKind::TruncatedHeader));
+            let found = describe(rest);
+            let kind = if found.starts_with("binary") {
+                ParseErrorKind::Header {
+                    expected: "a dump header line",
+                    found,
+                }
+            } else {
+                ParseErrorKind::TruncatedHeader
+            };
+            return Err(ParseError::new(self.line, kind));
         };
         self.pos += end + 1;
         self.line += 1;

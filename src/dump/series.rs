@@ -1,0 +1,470 @@
+//! A dump directory as a series of frames in timestep order: the thin I/O shell around the
+//! parsing core. [`DumpSeries::open`] groups the directory's files into families, picks the
+//! atom dump (the largest family, or the files of a glob), scans every file of it (in
+//! parallel) for frame offsets and timesteps, and merges pieces that share a timestep
+//! (per-processor files). [`DumpSeries::read`] then parses any frame on demand, from `&self`,
+//! so frames may be read in parallel; memory stays bounded by one frame per reading thread.
+//!
+//! Plain files are read by seeking to the frame. gzip files (found by their magic bytes, any
+//! name) cannot seek: a frame is reached by decompressing from the start of its file, except
+//! that a reader left after a frame is kept (a few per file) and reused for a later one, so
+//! reading a multi-frame `.gz` file in order decompresses it once; out of order, frame k costs
+//! k frames of decompression. With one frame per `.gz` file (the usual case) each file is
+//! decompressed twice: once by the scan, once by the read.
+
+use super::error::{DumpError, ParseError};
+use super::family::{Content, classify, family_name, glob_match};
+use super::frame::Frame;
+use super::rows::Assembler;
+use super::scan::{FrameIndex, StreamScan, scan};
+use flate2::read::MultiGzDecoder;
+use rayon::prelude::*;
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufRead, BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// How to treat imperfect input.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Skip a truncated last frame of a file (a simulation still writing it) with a warning,
+    /// instead of failing.
+    pub allow_partial: bool,
+}
+
+/// One piece of a frame: a frame of one file.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    file: usize,
+    index: FrameIndex,
+}
+
+/// A file of the series.
+#[derive(Debug)]
+struct Source {
+    path: PathBuf,
+    gzip: bool,
+    /// Decompressed length (gzip) or size.
+    text_len: u64,
+    /// gzip readers left after a frame: (position in the text, line there, reader).
+    cursors: Mutex<Vec<(u64, GzReader)>>,
+}
+
+type GzReader = BufReader<MultiGzDecoder<File>>;
+
+/// gzip readers kept per file for later frames.
+const CURSORS_PER_FILE: usize = 2;
+
+/// A resolved dump family: its frames in timestep order.
+#[derive(Debug)]
+pub struct DumpSeries {
+    files: Vec<Source>,
+    frames: Vec<(u64, Vec<Piece>)>,
+    skipped: Vec<String>,
+    warnings: Vec<String>,
+    bytes: u64,
+}
+
+thread_local! {
+    /// The text of the piece being parsed, reused across reads on a thread.
+    static TEXT: RefCell<Vec<u8>> = const { RefCell::new(Vec::new()) };
+}
+
+impl DumpSeries {
+    /// Resolves the atom dump of `dir` (or the files matching `glob`) and scans it: files,
+    /// frame offsets, timesteps. Rows are counted, not parsed.
+    pub fn open(dir: &Path, glob: Option<&str>, opts: ReadOptions) -> Result<Self, DumpError> {
+        let names = list_files(dir)?;
+        let (chosen, skipped) = choose(dir, &names, glob)?;
+        let paths: Vec<PathBuf> = chosen.iter().map(|n| dir.join(n)).collect();
+        let scans = paths
+            .par_iter()
+            .map(|p| scan_file(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut warnings = Vec::new();
+        let mut dropped = Vec::new();
+        for (path, (_, s)) in paths.iter().zip(&scans) {
+            if let Some((e, step)) = &s.truncated {
+                if !opts.allow_partial {
+                    return Err(parse_error(path, e.clone()));
+                }
+                warnings.push(format!(
+                    "{}:{}: {}; that frame is skipped (allow partial)",
+                    path.display(),
+                    e.line,
+                    e.kind
+                ));
+                dropped.extend(*step);
+            }
+        }
+        let bytes = scans.iter().map(|(_, s)| s.bytes).sum();
+        let frames = merge_pieces(&scans, &dropped, &mut warnings, &paths);
+        if frames.is_empty() {
+            return Err(DumpError::NoFrames {
+                dir: dir.to_path_buf(),
+            });
+        }
+        let files = paths
+            .into_iter()
+            .zip(scans)
+            .map(|(path, (gzip, s))| Source {
+                path,
+                gzip,
+                text_len: s.bytes,
+                cursors: Mutex::new(Vec::new()),
+            })
+            .collect();
+        Ok(DumpSeries {
+            files,
+            frames,
+            skipped,
+            warnings,
+            bytes,
+        })
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// True when the series has no frame (never, once opened).
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// Timestep of frame `i` (frames are in increasing timestep order).
+    pub fn timestep(&self, i: usize) -> u64 {
+        self.frames[i].0
+    }
+
+    /// Files whose frames make the series.
+    pub fn files(&self) -> impl Iterator<Item = &Path> {
+        self.files.iter().map(|f| f.path.as_path())
+    }
+
+    /// Families of the directory that were not read, each with why.
+    pub fn skipped(&self) -> &[String] {
+        &self.skipped
+    }
+
+    /// Oddities that are not errors (skipped truncated frames, uneven piece counts).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Bytes of dump text in the series (decompressed), for throughput figures.
+    pub fn bytes(&self) -> u64 {
+        self.bytes
+    }
+
+    /// Reads frame `i` into `frame`, merging its pieces; `frame`'s buffers are reused. On an
+    /// error `frame` is left empty.
+    pub fn read(&self, i: usize, frame: &mut Frame) -> Result<(), DumpError> {
+        let (step, pieces) = self.frames.get(i).ok_or(DumpError::NoSuchFrame {
+            index: i,
+            len: self.frames.len(),
+        })?;
+        TEXT.with(|text| {
+            let mut text = text.borrow_mut();
+            let mut asm = Assembler::new(frame);
+            for p in pieces {
+                let src = &self.files[p.file];
+                self.load(src, &p.index, &mut text)?;
+                asm.add_piece(&text, p.index.line)
+                    .map_err(|e| parse_error(&src.path, e))?;
+            }
+            if let Some((a, b)) = asm.first_duplicate() {
+                return Err(self.duplicate(&asm, pieces, *step, a, b));
+            }
+            asm.finish(frame);
+            Ok(())
+        })
+    }
+
+    /// The error for a repeated id at assembled rows `a` < `b`.
+    fn duplicate(
+        &self,
+        asm: &Assembler,
+        pieces: &[Piece],
+        timestep: u64,
+        a: usize,
+        b: usize,
+    ) -> DumpError {
+        let place = |row: usize| {
+            let (p, r) = asm.locate(row);
+            let piece = &pieces[p];
+            let line = piece.index.line + asm.header_lines(p) + r as u64;
+            (self.files[piece.file].path.clone(), line)
+        };
+        let ((first, first_line), (path, line)) = (place(a), place(b));
+        DumpError::DuplicateId {
+            path,
+            line,
+            id: asm.id(b),
+            timestep,
+            first,
+            first_line,
+        }
+    }
+
+    /// Loads the text of one piece into `text`.
+    fn load(&self, src: &Source, at: &FrameIndex, text: &mut Vec<u8>) -> Result<(), DumpError> {
+        let io_err = |source| DumpError::Io {
+            path: src.path.clone(),
+            source,
+        };
+        text.clear();
+        text.resize(at.len as usize, 0);
+        if !src.gzip {
+            let mut f = File::open(&src.path).map_err(io_err)?;
+            f.seek(SeekFrom::Start(at.offset)).map_err(io_err)?;
+            return f.read_exact(text).map_err(io_err);
+        }
+        let mut cursor = self.cursor(src, at.offset).map_err(io_err)?;
+        skip_bytes(&mut cursor.1, at.offset - cursor.0).map_err(io_err)?;
+        cursor.1.read_exact(text).map_err(io_err)?;
+        cursor.0 = at.offset + at.len;
+        if cursor.0 < src.text_len {
+            let mut pool = src.cursors.lock().unwrap_or_else(|e| e.into_inner());
+            if pool.len() < CURSORS_PER_FILE {
+                pool.push(cursor);
+            }
+        }
+        Ok(())
+    }
+
+    /// A gzip reader of `src` at or before text position `offset`: the furthest kept one,
+    /// or a new one at the start.
+    fn cursor(&self, src: &Source, offset: u64) -> io::Result<(u64, GzReader)> {
+        let mut pool = src.cursors.lock().unwrap_or_else(|e| e.into_inner());
+        let best = (0..pool.len())
+            .filter(|&k| pool[k].0 <= offset)
+            .max_by_key(|&k| pool[k].0);
+        match best {
+            Some(k) => Ok(pool.swap_remove(k)),
+            None => Ok((0, gz_reader(File::open(&src.path)?))),
+        }
+    }
+}
+
+fn parse_error(path: &Path, source: ParseError) -> DumpError {
+    DumpError::Parse {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn gz_reader(f: File) -> GzReader {
+    BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f))
+}
+
+/// Reads and drops `n` bytes.
+fn skip_bytes(r: &mut impl Read, n: u64) -> io::Result<()> {
+    let copied = io::copy(&mut r.take(n), &mut io::sink())?;
+    if copied < n {
+        return Err(io::ErrorKind::UnexpectedEof.into());
+    }
+    Ok(())
+}
+
+/// Names of the regular, visible files of `dir`, sorted.
+fn list_files(dir: &Path) -> Result<Vec<String>, DumpError> {
+    let io_err = |source| DumpError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io_err)? {
+        let entry = entry.map_err(io_err)?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let is_file = std::fs::metadata(entry.path()).is_ok_and(|m| m.is_file());
+        if is_file && !name.starts_with('.') {
+            names.push(name);
+        }
+    }
+    if names.is_empty() {
+        return Err(DumpError::EmptyDir {
+            dir: dir.to_path_buf(),
+        });
+    }
+    names.sort();
+    Ok(names)
+}
+
+/// Files of the series, and the skipped families with why.
+fn choose(
+    dir: &Path,
+    names: &[String],
+    glob: Option<&str>,
+) -> Result<(Vec<String>, Vec<String>), DumpError> {
+    let mut families: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for n in names {
+        families.entry(family_name(n)).or_default().push(n.clone());
+    }
+    let size = |files: &[String]| -> u64 {
+        let len = |n: &String| std::fs::metadata(dir.join(n)).map_or(0, |m| m.len());
+        files.iter().map(len).sum()
+    };
+    let note = |fam: &str, files: &[String], why: &str| {
+        format!("{fam} ({} file{}: {why})", files.len(), plural(files.len()))
+    };
+    if let Some(g) = glob {
+        let (hit, miss): (Vec<String>, Vec<String>) =
+            names.iter().cloned().partition(|n| glob_match(g, n));
+        if hit.is_empty() {
+            return Err(DumpError::NoMatch {
+                dir: dir.to_path_buf(),
+                glob: g.to_string(),
+            });
+        }
+        let mut missed: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        for n in miss {
+            missed.entry(family_name(&n)).or_default().push(n);
+        }
+        let skipped = missed
+            .iter()
+            .map(|(f, files)| note(f, files, &format!("not matched by `{g}`")))
+            .collect();
+        return Ok((hit, skipped));
+    }
+    let mut dumps = Vec::new();
+    let mut skipped = Vec::new();
+    for (fam, files) in &families {
+        match family_content(dir, files) {
+            Content::AtomDump => dumps.push((size(files), fam.clone())),
+            other => skipped.push(note(fam, files, &other.describe())),
+        }
+    }
+    dumps.sort();
+    let Some((_, best)) = dumps.pop() else {
+        return Err(DumpError::NoAtomDump {
+            dir: dir.to_path_buf(),
+            skipped,
+        });
+    };
+    for (_, fam) in dumps {
+        let why = format!("atom dump, smaller than {best}; choose it with a glob");
+        skipped.push(note(&fam, &families[&fam], &why));
+    }
+    Ok((families.remove(&best).unwrap_or_default(), skipped))
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+/// What a family holds: an atom dump when any of its first few files is one. A header
+/// without positions is described with its file and line.
+fn family_content(dir: &Path, files: &[String]) -> Content {
+    let mut seen = Content::Other;
+    for n in files.iter().take(3) {
+        match read_head(&dir.join(n)).map(|h| classify(&h)) {
+            Ok(Content::AtomDump) => return Content::AtomDump,
+            Ok(Content::AtomDumpWithoutPositions(why)) if seen == Content::Other => {
+                seen = Content::AtomDumpWithoutPositions(format!("{n}:{why}"));
+            }
+            Ok(c) if seen == Content::Other => seen = c,
+            _ => {}
+        }
+    }
+    seen
+}
+
+/// The first 64 KiB of a file's text (decompressed when gzip).
+fn read_head(path: &Path) -> io::Result<Vec<u8>> {
+    let (_, mut reader) = open_text(path)?;
+    let mut head = Vec::new();
+    match reader.by_ref().take(1 << 16).read_to_end(&mut head) {
+        Ok(_) => Ok(head),
+        Err(_) if !head.is_empty() => Ok(head),
+        Err(e) => Err(e),
+    }
+}
+
+/// A buffered reader of a file's text, decompressing gzip (by magic bytes); and whether
+/// it is gzip.
+fn open_text(path: &Path) -> io::Result<(bool, Box<dyn BufRead>)> {
+    let mut f = File::open(path)?;
+    let mut magic = [0u8; 2];
+    let n = f.read(&mut magic)?;
+    f.seek(SeekFrom::Start(0))?;
+    if n == 2 && magic == [0x1f, 0x8b] {
+        Ok((true, Box::new(gz_reader(f))))
+    } else {
+        Ok((false, Box::new(BufReader::with_capacity(1 << 18, f))))
+    }
+}
+
+/// Scans one file; (gzip, frames).
+fn scan_file(path: &Path) -> Result<(bool, StreamScan), DumpError> {
+    let io_err = |source| DumpError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let (gzip, reader) = open_text(path).map_err(io_err)?;
+    let mut s = scan(reader).map_err(|e| match e {
+        super::scan::ScanError::Parse(p) => parse_error(path, p),
+        super::scan::ScanError::Io(e) => io_err(e),
+    })?;
+    if s.frames.is_empty() && s.truncated.is_none() {
+        let kind = super::error::ParseErrorKind::TruncatedHeader;
+        s.truncated = Some((ParseError { line: 1, kind }, None));
+    }
+    Ok((gzip, s))
+}
+
+/// Frames by timestep, each with its pieces; timesteps in `dropped` left out.
+fn merge_pieces(
+    scans: &[(bool, StreamScan)],
+    dropped: &[u64],
+    warnings: &mut Vec<String>,
+    paths: &[PathBuf],
+) -> Vec<(u64, Vec<Piece>)> {
+    let mut by_step: BTreeMap<u64, Vec<Piece>> = BTreeMap::new();
+    for (file, (_, s)) in scans.iter().enumerate() {
+        for &index in &s.frames {
+            by_step
+                .entry(index.timestep)
+                .or_default()
+                .push(Piece { file, index });
+        }
+    }
+    for step in dropped {
+        if let Some(pieces) = by_step.remove(step) {
+            warnings.push(format!(
+                "timestep {step}: {} complete piece(s) skipped with the truncated one",
+                pieces.len()
+            ));
+        }
+    }
+    warn_uneven(&by_step, warnings, paths);
+    by_step.into_iter().collect()
+}
+
+/// Warns about timesteps with fewer or more pieces than most.
+fn warn_uneven(by_step: &BTreeMap<u64, Vec<Piece>>, warnings: &mut Vec<String>, paths: &[PathBuf]) {
+    let mut counts: BTreeMap<usize, usize> = BTreeMap::new();
+    for pieces in by_step.values() {
+        *counts.entry(pieces.len()).or_default() += 1;
+    }
+    let Some((&usual, _)) = counts.iter().max_by_key(|&(&k, &n)| (n, k)) else {
+        return;
+    };
+    let odd: Vec<_> = by_step.iter().filter(|(_, p)| p.len() != usual).collect();
+    for (step, pieces) in odd.iter().take(5) {
+        let first = paths[pieces[0].file].display();
+        warnings.push(format!(
+            "timestep {step} has {} piece(s) (first in {first}), most timesteps have {usual}",
+            pieces.len()
+        ));
+    }
+    if odd.len() > 5 {
+        warnings.push(format!(
+            "{} more timesteps with an unusual piece count",
+            odd.len() - 5
+        ));
+    }
+}
