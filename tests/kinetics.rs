@@ -63,6 +63,9 @@ fn kinematics(g: Grid, alpha: f64, flow: impl Fn(f64, f64) -> Point) -> Kinemati
             continue;
         }
         let p = flow(x, y);
+        if !(p.v.iter().chain(p.l.iter().flatten()).chain(&p.a)).all(|v| v.is_finite()) {
+            continue;
+        }
         let (dxx, dyy) = (p.l[0][0], p.l[1][1]);
         let dxy = 0.5 * (p.l[0][1] + p.l[1][0]);
         let [ns, nc] = face.normal();
@@ -257,7 +260,7 @@ fn density_override_wins_and_a_flat_field_without_density_is_refused() {
 /// A manufactured solution on Y ∈ [0, H], X ∈ [X_p(Y), X_max]: the isochoric velocity of
 /// the stream function ψ = γY²/2 + εγℓ² sin(X/ℓ) sin(Y/ℓ) (minus v_c x̂), the pressure
 /// p = ρg(H − Y)[1 + c₀(X_max − X)/X_max (1 + 0.3 sin Y)] (lithostatic at X_max and zero at the
-/// surface), a_y = (L·V)_y and a_x chosen so that p solves (5.6) exactly.
+/// surface), and the acceleration that σ = −p1 + k p D̂ balances in (5.4)–(5.5).
 struct Manufactured {
     alpha: f64,
     phi: f64,
@@ -309,23 +312,18 @@ impl Manufactured {
         self.rho * (self.depth - y) * shape
     }
 
-    fn p_x(&self, _x: f64, y: f64) -> f64 {
-        -self.rho * (self.depth - y) * Self::C0 / self.x_max * (1.0 + 0.3 * y.sin())
-    }
-
+    /// a from the momentum balances (5.4)–(5.5) with σ = −p1 + k p D̂: ρa = ∇·σ − ρg ŷ. The
+    /// derivatives of σ are central differences of the analytic σ (step 1e-5, error ~1e-10).
+    /// (5.6), eliminated from these two, then holds for p without being used to build a.
     fn point(&self, x: f64, y: f64) -> Point {
         let (v, l) = self.velocity(x, y);
-        let d = self.dhat(x, y);
         let del = 1e-5;
-        let ddx = |c: usize| (self.dhat(x + del, y)[c] - self.dhat(x - del, y)[c]) / (2.0 * del);
-        let ddy = |c: usize| (self.dhat(x, y + del)[c] - self.dhat(x, y - del)[c]) / (2.0 * del);
-        let k = self.k;
-        let one_m = 1.0 - k * d[2];
-        let a = (k * d[0] - 1.0) * one_m + k * k * d[1] * d[1];
-        let b = k * k * d[1] * (ddx(1) + ddy(2)) + k * (ddx(0) + ddy(1)) * one_m;
-        let ay = l[1][0] * v[0] + l[1][1] * v[1];
-        let rhs = a * self.p_x(x, y) + b * self.p(x, y);
-        let ax = (rhs - k * self.rho * d[1] * (ay + 1.0)) / (self.rho * one_m);
+        let ddx =
+            |c: usize| (self.stress(x + del, y)[c] - self.stress(x - del, y)[c]) / (2.0 * del);
+        let ddy =
+            |c: usize| (self.stress(x, y + del)[c] - self.stress(x, y - del)[c]) / (2.0 * del);
+        let ax = (ddx(0) + ddy(1)) / self.rho;
+        let ay = (ddx(1) + ddy(2)) / self.rho - 1.0;
         Point { v, l, a: [ax, ay] }
     }
 
@@ -408,20 +406,64 @@ fn manufactured_solution_recovers_p_and_f_at_second_order() {
     );
 }
 
-/// Grains pushed by the plough: lab velocity U = v_c e^{−d/ℓ}(sin α n̂ + ζ t̂) with
-/// d = X sin α + Y cos α the distance from the face (so V·n̂ = 0 on it and grains slide up
-/// along it), V = U − v_c x̂, steady acceleration a = L·V.
-fn plough_flow(alpha: f64, vc: f64) -> impl Fn(f64, f64) -> Point {
-    let face = Face::new(alpha);
-    let (n, t) = (face.normal(), face.tangent());
-    let (ell, zeta) = (2.0, 0.3);
+/// The point values of a steady velocity field: L by central differences of the analytic V
+/// (step 1e-6, error ~1e-10), a = L·V.
+fn from_velocity(v: impl Fn(f64, f64) -> [f64; 2]) -> impl Fn(f64, f64) -> Point {
     move |x, y| {
-        let w = vc * (-(x * n[0] + y * n[1]) / ell).exp();
-        let u = [0, 1].map(|i| w * (face.sin * n[i] + zeta * t[i]));
-        let v = [u[0] - vc, u[1]];
-        let l = [0, 1].map(|i| [0, 1].map(|j| -u[i] * n[j] / ell));
-        let a = [0, 1].map(|i| l[i][0] * v[0] + l[i][1] * v[1]);
-        Point { v, l, a }
+        let del = 1e-6;
+        let (vxp, vxm) = (v(x + del, y), v(x - del, y));
+        let (vyp, vym) = (v(x, y + del), v(x, y - del));
+        let l = [0, 1].map(|i| {
+            [
+                (vxp[i] - vxm[i]) / (2.0 * del),
+                (vyp[i] - vym[i]) / (2.0 * del),
+            ]
+        });
+        let vv = v(x, y);
+        let a = [0, 1].map(|i| l[i][0] * vv[0] + l[i][1] * vv[1]);
+        Point { v: vv, l, a }
+    }
+}
+
+/// Grains pushed by the plough, in the plough frame: the isochoric corner flow of the stream
+/// function ψ = −v_c r g(θ) about the tip (polar angle θ from +X). Below the shear band
+/// θ_b = 35°, g = sin θ (rigid, V = −v_c x̂); in the wedge θ_b … θ_f = 180° − α between the band
+/// and the face, g is the quadratic in θ that joins it with continuous slope and vanishes on
+/// the face (no flow through it). V_r = −v_c g′, V_θ = v_c g: the grains in the wedge are
+/// turned up along the face, in radial shear D_rθ = −v_c (g + g″)/(2r), as in a passive failure
+/// wedge. The tip itself (r = 0) is singular and left invalid.
+fn plough_flow(alpha: f64, vc: f64) -> impl Fn(f64, f64) -> Point {
+    let (tb, tf) = (35f64.to_radians(), (180.0 - alpha).to_radians());
+    let span = tf - tb;
+    let c2 = -tb.sin() - span * tb.cos();
+    // g and g′ of θ.
+    let g = move |t: f64| -> (f64, f64) {
+        if t <= tb {
+            (t.sin(), t.cos())
+        } else {
+            let s = (t - tb) / span;
+            (
+                tb.sin() + tb.cos() * span * s + c2 * s * s,
+                tb.cos() + 2.0 * c2 * s / span,
+            )
+        }
+    };
+    let flow = from_velocity(move |x, y| {
+        let t = y.atan2(x);
+        let (gv, gd) = g(t);
+        let (vr, vt) = (-vc * gd, vc * gv);
+        [vr * t.cos() - vt * t.sin(), vr * t.sin() + vt * t.cos()]
+    });
+    move |x, y| {
+        if x.hypot(y) < 1e-3 {
+            let nan = f64::NAN;
+            return Point {
+                v: [nan; 2],
+                l: [[nan; 2]; 2],
+                a: [nan; 2],
+            };
+        }
+        flow(x, y)
     }
 }
 
@@ -476,14 +518,17 @@ fn assert_finite(res: &KineticsResult, kin: &Kinematics) {
     res.forces_json(&Scene::default(), None).to_json().unwrap();
 }
 
+/// The corner flow is kinematics only: no stress field balances its acceleration, and from
+/// v_c ≈ 10 on its centripetal part drives p tensile near the surface (and is warned of). The
+/// sign checks therefore use the speeds where it is near quasi-static.
 #[test]
 fn a_plough_pushing_grains_feels_a_resisting_compressive_force() {
     for (phi, vc) in [
-        (10.0, 1.0),
+        (10.0, 0.1),
         (25.0, 1.0),
         (25.0, 5.0),
         (30.0, 2.0),
-        (21.3, 10.0),
+        (21.3, 1.0),
     ] {
         let case = Case {
             phi,
@@ -498,5 +543,178 @@ fn a_plough_pushing_grains_feels_a_resisting_compressive_force() {
         assert!(f.fx < 0.0, "F_x {} must resist the motion", f.fx);
         assert!(f.f_n < 0.0, "F·n̂ {} must press on the face", f.f_n);
         assert!(res.integrated.iter().any(|&i| i));
+    }
+}
+
+/// The outcome of a run: finite output (checked) with its warnings, or the error's message.
+fn outcome(case: &Case, kin: &Kinematics) -> Result<KineticsResult, String> {
+    match case.run(kin) {
+        Ok(res) => {
+            assert_finite(&res, kin);
+            Ok(res)
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(!msg.is_empty());
+            Err(msg)
+        }
+    }
+}
+
+fn warned(res: &KineticsResult, what: &str) -> bool {
+    res.warnings.iter().any(|w| w.contains(what))
+}
+
+#[test]
+fn friction_angles_from_zero_to_sixty_degrees() {
+    for phi in [0.0, 10.0, 30.0, 42.2, 45.0, 60.0] {
+        let case = Case { phi, ..Case::new() };
+        let kin = case.kinematics();
+        match outcome(&case, &kin) {
+            Ok(res) => {
+                assert!(
+                    phi != 42.2 || warned(&res, "near-singular"),
+                    "{:?}",
+                    res.warnings
+                );
+                if phi > 42.3 {
+                    assert!(warned(&res, "k = ") && warned(&res, "> √2"));
+                    assert!(res.tensile_nodes > 0 && warned(&res, "tensile principal stress"));
+                } else {
+                    assert_eq!(res.tensile_nodes, 0, "phi {phi}");
+                }
+            }
+            // Only the singular angle may refuse, and it must say why.
+            Err(msg) => assert!(phi == 42.2 && msg.contains("42.2"), "phi {phi}: {msg}"),
+        }
+    }
+}
+
+#[test]
+fn yield_thresholds_from_one_to_twenty_percent() {
+    let mut flowing = Vec::new();
+    for beta in [0.01, 0.2] {
+        let case = Case {
+            beta,
+            ..Case::new()
+        };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        assert!((res.dnorm_c - beta * res.dnorm_max).abs() < 1e-15);
+        flowing.push(res.flowing.iter().filter(|&&f| f).count());
+    }
+    assert!(
+        flowing[0] > flowing[1],
+        "a smaller β yields more: {flowing:?}"
+    );
+}
+
+#[test]
+fn coarse_and_fine_grids() {
+    for h in [0.25, 2.0] {
+        let case = Case { h, ..Case::new() };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        assert!(
+            res.force.per_width.fx < 0.0,
+            "h {h}: {:?}",
+            res.force.per_width
+        );
+        assert!(res.integrated.iter().any(|&i| i), "h {h}");
+    }
+}
+
+#[test]
+fn an_entirely_masked_row_is_bridged_and_named() {
+    let case = Case::new();
+    let full = case.run(&case.kinematics()).unwrap();
+    let mut kin = case.kinematics();
+    let g = kin.grid;
+    let iy = g.row_of(3.0).unwrap();
+    for ix in 0..g.nx {
+        kin.valid[g.index(ix, iy)] = false;
+    }
+    let res = outcome(&case, &kin).unwrap();
+    assert!(
+        res.warnings
+            .iter()
+            .any(|w| w.contains("entirely masked") && w.contains("Y = 3")),
+        "{:?}",
+        res.warnings
+    );
+    assert!(res.yield_boundary[iy].is_none());
+    let (a, b) = (res.force.per_width.fx, full.force.per_width.fx);
+    assert!(rel(a, b) < 0.1, "bridged {a} vs full {b}");
+}
+
+#[test]
+fn a_row_whose_first_node_is_far_from_the_face_is_named() {
+    let case = Case::new();
+    let mut kin = case.kinematics();
+    let g = kin.grid;
+    let iy = g.row_of(2.0).unwrap();
+    for ix in 0..g.nx {
+        if g.x(ix) < 0.0 {
+            kin.valid[g.index(ix, iy)] = false;
+        }
+    }
+    let res = outcome(&case, &kin).unwrap();
+    assert!(
+        res.warnings
+            .iter()
+            .any(|w| w.contains("within 2h") && w.contains("Y = 2 (first node X = 0")),
+        "{:?}",
+        res.warnings
+    );
+}
+
+#[test]
+fn an_all_zero_field_is_lithostatic_with_a_warning() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 24.0);
+    let kin = kinematics(g, alpha, |_, _| Point {
+        v: [0.0; 2],
+        l: [[0.0; 2]; 2],
+        a: [0.0; 2],
+    });
+    let res = run_flat(&kin, &scene(alpha, 30.0, 0.05, Some(1.0)), 10.0).unwrap();
+    assert_eq!(res.dnorm_max, 0.0);
+    assert!(warned(&res, "no flow"));
+    assert_force(&res, lithostatic_force(1.0, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn a_rigid_translation_with_round_off_strain_rates_is_not_flow() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 24.0);
+    // Differences of a smoothed constant 20 leave |D| of order 1e-14: noise, not flow.
+    let kin = kinematics(g, alpha, |x, y| Point {
+        v: [-20.0, 0.0],
+        l: [
+            [3e-15 * (7.0 * x).sin(), 2e-15 * (3.0 * y).cos()],
+            [1e-15, -1e-15],
+        ],
+        a: [0.0; 2],
+    });
+    let res = run_flat(&kin, &scene(alpha, 30.0, 0.05, Some(1.0)), 10.0).unwrap();
+    assert!(res.dnorm_max > 0.0 && warned(&res, "no flow"));
+    assert!(res.flowing.iter().all(|&f| !f));
+    assert_force(&res, lithostatic_force(1.0, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn slow_and_fast_ploughs() {
+    for vc in [0.1, 20.0] {
+        let case = Case { vc, ..Case::new() };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        eprintln!("vc {vc}: {:?} {:?}", res.force.per_width, res.warnings);
+        // The inertial term ρa of (5.6) scales as v_c²: at v_c = 20 the synthetic flow's
+        // unbalanced acceleration makes p tensile somewhere, which must be said.
+        if vc > 10.0 {
+            assert!(warned(&res, "p < 0"), "{:?}", res.warnings);
+        } else {
+            assert!(res.force.per_width.fx < 0.0 && res.force.per_width.f_n < 0.0);
+        }
     }
 }

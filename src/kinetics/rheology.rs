@@ -77,7 +77,7 @@ impl Rheology for PressureBingham {
             vec![format!(
                 "phi = {}° gives k = {k:.4} > √2 (phi > {:.2}°): the in-plane minor principal \
                  stress −p(1 − k/√2) of an isochoric flow is tensile, which cohesionless grains \
-                 cannot carry; the flowing nodes where it happens are counted below",
+                 cannot carry (the nodes where σ turns tensile are counted in another warning)",
                 self.phi_deg,
                 phi_tensile_deg()
             )]
