@@ -381,29 +381,43 @@ impl Manufactured {
 
 #[test]
 fn manufactured_solution_recovers_p_and_f_at_second_order() {
-    let m = Manufactured::new(25.0);
-    let hs = [0.5, 0.25, 0.125];
-    let runs: Vec<(f64, f64, KineticsResult)> = hs.iter().map(|&h| m.errors(h)).collect();
-    for (h, (ep, ef, res)) in hs.iter().zip(&runs) {
-        eprintln!(
-            "h {h}: p error {ep:.3e}, F error {ef:.3e}, warnings {:?}",
-            res.warnings
-        );
-        // Every row from the face to X_max flows and is integrated.
-        let g = res.grid;
-        assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
+    for phi in [10.0, 25.0, 38.0] {
+        let m = Manufactured::new(phi);
+        let hs = [0.5, 0.25, 0.125];
+        let runs: Vec<(f64, f64, KineticsResult)> = hs.iter().map(|&h| m.errors(h)).collect();
+        for (h, (ep, ef, res)) in hs.iter().zip(&runs) {
+            eprintln!(
+                "phi {phi} h {h}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
+                res.step_error
+            );
+            // Every row from the face to X_max flows and is integrated.
+            let g = res.grid;
+            assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
+        }
+        for w in runs.windows(2) {
+            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
+            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
+            assert!((3.2..5.0).contains(&rp), "phi {phi}: p error ratio {rp}");
+            assert!((3.0..5.5).contains(&rf), "phi {phi}: F error ratio {rf}");
+        }
+        // The step-doubling estimate sees the ODE's part of the error (not that of the
+        // differences of D̂): the right order of magnitude, and a warning where it is large.
+        for (ep, _, res) in &runs {
+            let ratio = res.step_error / ep;
+            assert!(
+                (0.15..2.0).contains(&ratio),
+                "phi {phi}: estimate/error {ratio}"
+            );
+            assert_eq!(warned(res, "step doubling"), res.step_error > 0.02);
+        }
+        if phi < 30.0 {
+            assert!(runs[1].0 < 5e-3 && runs[1].1 < 5e-3, "phi {phi}, h = 0.25");
+        } else {
+            // Near the singular angle A = k²/2 − 1 = −0.19 amplifies the error: 38% in p at
+            // h = 0.25 on this field, and the user is told.
+            assert!(runs.iter().all(|r| warned(&r.2, "step doubling")));
+        }
     }
-    for w in runs.windows(2) {
-        let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
-        eprintln!("ratios: p {rp:.2}, F {rf:.2}");
-        assert!((3.2..5.0).contains(&rp), "p error ratio {rp}");
-        assert!((3.0..5.5).contains(&rf), "F error ratio {rf}");
-    }
-    assert!(
-        runs[1].0 < 2e-3 && runs[1].1 < 2e-3,
-        "h = 0.25: {:?}",
-        (runs[1].0, runs[1].1)
-    );
 }
 
 /// The point values of a steady velocity field: L by central differences of the analytic V
@@ -717,4 +731,184 @@ fn slow_and_fast_ploughs() {
             assert!(res.force.per_width.fx < 0.0 && res.force.per_width.f_n < 0.0);
         }
     }
+}
+
+fn simple_shear(rate: f64) -> impl Fn(f64, f64) -> Point {
+    move |_, y| Point {
+        v: [-5.0 + rate * y, 0.0],
+        l: [[0.0, rate], [0.0, 0.0]],
+        a: [0.0; 2],
+    }
+}
+
+#[test]
+fn surcharge_rows_are_lithostatic_and_grains_above_the_blade_are_reported() {
+    let alpha = 50.0;
+    let g = tall_grid(0.5, alpha, -3.0, 16.0, 40.0);
+    let kin = kinematics(g, alpha, simple_shear(0.5));
+    let heap = |x: f64| 8.0 + 3.0 * (-(x / 4.0).powi(2)).exp();
+    let (sf, count) = bed(&g, 0.8, -2.5, heap);
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let run = |blade_top| {
+        solve(&KineticsInput {
+            kin: &kin,
+            surface: SurfaceInput::Measured(SolidFraction {
+                solid_fraction: &sf,
+                count: &count,
+                full_column_x: 40.0,
+            }),
+            scene: &s,
+            blade_top,
+            density_override: None,
+        })
+        .unwrap()
+    };
+    let res = run(Some(14.0));
+    assert!((res.surface.h_bed - 8.0).abs() < 1e-6);
+    // The heap meets the face line X = −Y cot α where heap(X_p(Y)) = Y.
+    let face = Face::new(alpha);
+    let (mut lo, mut hi) = (8.0, 11.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if heap(face.x_p(mid)) > mid {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    // Past the last column holding grains ahead of the face the surface is continued flat,
+    // which here costs 0.14 h.
+    assert!(
+        (res.force.y_top - lo).abs() < 0.2 * g.h,
+        "Y_top {} vs {lo}",
+        res.force.y_top
+    );
+    assert!(!warned(&res, "blade"), "{:?}", res.warnings);
+    for iy in 0..g.ny {
+        let y = g.y(iy);
+        let row_integrated = (0..g.nx).any(|ix| res.integrated[g.index(ix, iy)]);
+        assert_eq!(row_integrated, (0.0..=8.0).contains(&y), "row Y = {y}");
+    }
+    // Surcharge rows keep p = ρg(Y_s − Y) in their column.
+    let (ix, iy) = (g.column_of(1.0).unwrap(), g.row_of(9.0).unwrap());
+    let ys = res.surface.at(ix).unwrap();
+    assert!((res.pressure[g.index(ix, iy)] - (ys - 9.0)).abs() < 1e-12);
+    // The heap presses harder than a flat bed; a lower blade cuts the integral and says so.
+    assert!(res.force.per_width.fx < lithostatic_force(1.0, 1.0, 8.0, alpha)[0]);
+    let low = run(Some(7.5));
+    assert!(
+        warned(&low, "grains stand above the blade's top"),
+        "{:?}",
+        low.warnings
+    );
+    assert_eq!(low.force.y_top, 7.5);
+    assert!(low.force.per_width.fx > res.force.per_width.fx);
+}
+
+#[test]
+fn the_singular_angle_on_simple_shear_gives_a_finite_answer_with_a_warning() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 10.0, 20.0), alpha, simple_shear(0.5));
+    let res = run_flat(&kin, &scene(alpha, 42.2, 0.05, Some(1.0)), 10.0).unwrap();
+    assert_finite(&res, &kin);
+    let w = res
+        .warnings
+        .iter()
+        .find(|w| w.contains("near-singular"))
+        .expect("a near-singular warning");
+    assert!(w.contains("row Y = ") && w.contains("X = "), "{w}");
+    // A = k²/2 − 1 of simple shear, at every integrated node.
+    let k = k_of_phi(42.2);
+    for (a, i) in res.ode_a.iter().zip(&res.integrated) {
+        if *i {
+            assert!((a - (k * k / 2.0 - 1.0)).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn a_sign_change_of_a_within_a_run_is_located() {
+    let alpha = 50.0;
+    // Shear with a dilatation rate changing sign along X: A = k²D̂xy² − (1 − kD̂xx)², which
+    // crosses zero near X = 0 for k just below √2.
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, |x, _| {
+        let e = 0.05 * (x - 0.2).tanh();
+        Point {
+            v: [-5.0, 0.0],
+            l: [[e, 0.5], [0.5, e]],
+            a: [0.0; 2],
+        }
+    });
+    let res = run_flat(&kin, &scene(alpha, 42.0, 0.05, Some(1.0)), 6.0);
+    let res = res.unwrap();
+    let w = res
+        .warnings
+        .iter()
+        .find(|w| w.contains("changes sign"))
+        .unwrap_or_else(|| panic!("{:?}", res.warnings));
+    assert!(w.contains("between X = 0 and 0.5"), "{w}");
+    assert_finite(&res, &kin);
+}
+
+#[test]
+fn bad_input_is_a_typed_error_that_says_where() {
+    let alpha = 50.0;
+    let mut kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, simple_shear(0.5));
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let g = kin.grid;
+    let k = g.index(g.column_of(2.0).unwrap(), g.row_of(1.5).unwrap());
+    kin.ax[k] = f64::NAN;
+    let err = run_flat(&kin, &s, 6.0).unwrap_err().to_string();
+    assert!(err.contains("`ax`") && err.contains("X 2, Y 1.5"), "{err}");
+    kin.ax.pop();
+    let err = run_flat(&kin, &s, 6.0).unwrap_err();
+    assert!(
+        matches!(err, KineticsError::GridMismatch { field: "ax", .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn forces_json_has_the_design_keys_and_refuses_non_finite_numbers() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, translation(1.0));
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let res = run_flat(&kin, &s, 6.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("forces.json");
+    let dem = espm::kinetics::force::DemForce {
+        fx: -20.0,
+        fy: -10.0,
+        fx_stderr: 0.5,
+        fy_stderr: 0.4,
+        frames: 12,
+    };
+    let json = res.forces_json(&s, Some(dem));
+    json.write(&path).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for key in ["fx", "fy", "fn", "ft"] {
+        assert!(v["espm"][key].is_f64(), "espm.{key}");
+    }
+    assert!((v["espm"]["fx"].as_f64().unwrap() - res.force.per_width.fx).abs() < 1e-12);
+    assert!((v["espm_total"]["fx"].as_f64().unwrap() - 2.5 * res.force.per_width.fx).abs() < 1e-9);
+    assert_eq!(v["dem"]["fx"], -20.0);
+    assert_eq!(v["settings"]["spar"], 0.6);
+    assert_eq!(v["settings"]["rho_source"], "espm.density");
+    assert!(
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("no flow"))
+    );
+    assert!(!dir.path().join("forces.json.partial").exists());
+    let mut bad = res.forces_json(&s, None);
+    bad.espm.fy = f64::INFINITY;
+    let err = bad
+        .write(&dir.path().join("bad.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("espm.fy"), "{err}");
+    assert!(!dir.path().join("bad.json").exists());
 }

@@ -167,6 +167,8 @@ pub struct KineticsResult {
     pub integrated: Vec<bool>,
     /// A of (5.6) at integrated nodes (NaN elsewhere).
     pub ode_a: Vec<f64>,
+    /// Step-doubling estimate of p's discretisation error, relative (see `pressure`).
+    pub step_error: f64,
     pub stress: StressField,
     /// The yield mask: |D| > |D|_c at a valid node ahead of the face, below the surface.
     pub flowing: Vec<bool>,
@@ -274,6 +276,7 @@ pub fn solve_with(
         pressure: p.p,
         integrated: p.integrated,
         ode_a: p.ode_a,
+        step_error: p.step_error,
         stress,
         flowing: region.flowing,
         yield_boundary,

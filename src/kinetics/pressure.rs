@@ -14,7 +14,9 @@
 //! nodes ahead of the face where |D| > 0. With b = B/A and c = C/A each the mean of a cell's
 //! two nodes, the cell is integrated exactly: p_i = p_{i+1} e^{bh} − c h (e^{bh} − 1)/(bh).
 //! |A| is kept ≥ 1e-9 with its sign; small or sign-changing A is reported; a step that leaves
-//! the floating-point range is an error, never a NaN or ∞.
+//! the floating-point range is an error, never a NaN or ∞. Each run is integrated a second
+//! time at step 2h (a diagnostic only): |p_h − p_2h|/3 estimates the scheme's error, which
+//! near φ ≈ 42.2° grows large well before |A| is small, and is reported above 2%.
 
 use super::surface::FreeSurface;
 use super::yield_region::YieldRegion;
@@ -26,6 +28,9 @@ use crate::kinematics::diff::{EdgeOrder, gradient};
 pub const A_FLOOR: f64 = 1e-9;
 /// |A| below this on an integrated run is reported.
 pub const A_WARN: f64 = 0.05;
+/// A step-doubling estimate of p's discretisation error above this fraction of the run's
+/// max |p| is reported.
+pub const STEP_ERROR_WARN: f64 = 0.02;
 /// p below −this × max|p| of the integrated nodes is reported as tension (round-off of a zero
 /// pressure at the free surface is not).
 const NEGATIVE_RELATIVE: f64 = 1e-9;
@@ -39,6 +44,9 @@ pub struct Pressure {
     pub integrated: Vec<bool>,
     /// The coefficient A of (5.6) at integrated nodes (before the floor); NaN elsewhere.
     pub ode_a: Vec<f64>,
+    /// The largest step-doubling estimate of p's discretisation error over the runs, relative
+    /// to each run's max |p| (0 when no run has three nodes).
+    pub step_error: f64,
 }
 
 /// What the pressure stage needs besides the kinematics.
@@ -113,6 +121,8 @@ struct Diagnostics {
     floored: usize,
     /// Run nodes with a derivative of D̂ missing (taken as 0): (count, first (Y, X)).
     missing_derivative: (usize, Option<(f64, f64)>),
+    /// The largest step-doubling error estimate relative to its run's max |p|: (value, Y, X).
+    step_error: Option<(f64, f64, f64)>,
 }
 
 /// Solves for p on the grid: lithostatic everywhere, then the ODE along each run of the rows
@@ -150,6 +160,7 @@ pub fn solve(
             p,
             integrated,
             ode_a,
+            step_error: diag.step_error.map_or(0.0, |e| e.0),
         },
         warnings,
     ))
@@ -224,7 +235,39 @@ fn integrate_row(
         }
         p[k] = next;
     }
+    let run = &p[g.index(row.first, row.iy)..=g.index(row.last, row.iy)];
+    if let Some((i, e)) = step_doubling_error(&bc, run, g.h)
+        && diag.step_error.is_none_or(|w| e > w.0)
+    {
+        diag.step_error = Some((e, y, g.x(row.first + i)));
+    }
     Ok(())
+}
+
+/// The discretisation error of a run's p, estimated by integrating again at step 2h over
+/// every other node (same rule) and taking |p_h − p_2h|/3 (the scheme is second order):
+/// the largest estimate relative to the run's max |p|, and the run index where it occurs.
+/// An estimate that is not finite counts as infinite.
+fn step_doubling_error(bc: &[(f64, f64)], p: &[f64], h: f64) -> Option<(usize, f64)> {
+    let n = bc.len();
+    let scale = p.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+    if n < 3 || scale == 0.0 {
+        return None;
+    }
+    let (mut q, mut i) = (p[n - 1], n - 1);
+    let mut worst = (0, 0.0);
+    while i >= 2 {
+        let b = 0.5 * (bc[i].0 + bc[i - 2].0);
+        let c = 0.5 * (bc[i].1 + bc[i - 2].1);
+        q = exact_cell_step(q, b, c, 2.0 * h);
+        i -= 2;
+        let e = (p[i] - q).abs() / 3.0 / scale;
+        let e = if e.is_finite() { e } else { f64::INFINITY };
+        if e > worst.1 {
+            worst = (i, e);
+        }
+    }
+    Some(worst)
 }
 
 /// A, B, C of (5.6) at node `k`.
@@ -311,6 +354,15 @@ fn diagnostics_warnings(d: &Diagnostics) -> Vec<String> {
             } else {
                 ""
             }
+        ));
+    }
+    if let Some((e, y, x)) = d.step_error.filter(|e| e.0 > STEP_ERROR_WARN) {
+        w.push(format!(
+            "the pressure ODE's discretisation error, estimated by step doubling, reaches \
+             {:.1}% of the run's largest p (row Y = {y}, X = {x}): the grid is too coarse for \
+             this field and phi (A = k²/2 − 1 small amplifies it); p and the force are uncertain \
+             by about that much",
+            100.0 * e
         ));
     }
     if d.floored > 0 {
