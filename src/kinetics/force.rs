@@ -176,6 +176,14 @@ pub fn face_force(
              face value, their part is missing"
         ));
     }
+    if let Some(&(y1, _)) = points.last()
+        && y_top - y1 > g.h * (1.0 + 1e-9)
+    {
+        warnings.push(format!(
+            "the last row with a face value is Y = {y1}, more than h below Y_top = {y_top}: the \
+             traction is taken linear from there to zero at Y_top"
+        ));
+    }
     let f = trapezoid(&points, y_top).map(|c| c / face.sin);
     let per_width = ForceComponents::from_vector(face, f);
     Ok((

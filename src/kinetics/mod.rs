@@ -21,9 +21,12 @@ pub mod yield_region;
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
 use crate::scene::Scene;
-use force::{DemForce, ForceSettings, ForcesJson, PloughForce, StressField};
-use rheology::{PressureBingham, Rheology, Stress};
-use surface::{FreeSurface, SolidFraction};
+pub use force::{DemForce, ForceComponents, ForcesJson, PloughForce, StressField};
+pub use rheology::{PressureBingham, Rheology};
+pub use surface::{FreeSurface, SolidFraction};
+
+use force::ForceSettings;
+use rheology::Stress;
 
 /// An error of the kinetics stages: what went wrong and where (field, grid cell, row).
 #[derive(Debug, thiserror::Error)]

@@ -118,3 +118,82 @@ fn row_start(kin: &Kinematics, face: &Face, iy: usize) -> RowStart {
         RowStart::TooFar { ix }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    /// Kinematics on a 6 × 3 grid (X = 0 … 2.5, Y = 0 … 1, h = 0.5) with the given |D| and
+    /// validity; everything else zero.
+    fn kin(dnorm: &[f64], valid: &[bool]) -> Kinematics {
+        let grid = Grid {
+            h: 0.5,
+            i0: 0,
+            j0: 0,
+            nx: 6,
+            ny: 3,
+        };
+        let z = vec![0.0; grid.len()];
+        Kinematics {
+            grid,
+            t: 0.0,
+            valid: valid.to_vec(),
+            vx: vec![1.0; grid.len()],
+            vy: z.clone(),
+            lxx: z.clone(),
+            lxy: z.clone(),
+            lyx: z.clone(),
+            lyy: z.clone(),
+            dxx: z.clone(),
+            dxy: dnorm.iter().map(|d| d / 2f64.sqrt()).collect(),
+            dyy: z.clone(),
+            dnorm: dnorm.to_vec(),
+            dilatation: z.clone(),
+            spin: z.clone(),
+            dnn: z.clone(),
+            dtt: z.clone(),
+            dnt: z.clone(),
+            ax: z.clone(),
+            ay: z,
+        }
+    }
+
+    #[test]
+    fn runs_start_at_the_face_stop_at_gaps_and_ignore_grains_above_the_surface() {
+        #[rustfmt::skip]
+        let dnorm = [
+            4.0, 3.0, 0.1, 3.0, 3.0, 0.0, // Y = 0: run 0..1, the flowing 3, 4 lie beyond a gap
+            0.1, 3.0, 3.0, 3.0, 0.0, 0.0, // Y = 0.5: start node rigid, whole row lithostatic
+            9.0, 9.0, 9.0, 9.0, 9.0, 9.0, // Y = 1: above the surface, not grains
+        ];
+        let mut valid = [true; 18];
+        valid[2] = false; // a masked node ends the run of row 0
+        let k = kin(&dnorm, &valid);
+        let face = Face::new(90.0);
+        let surface = FreeSurface::flat(&k.grid, 0.75);
+        let r = find(&k, &face, &surface, 0.05);
+        assert_eq!(r.dnorm_max, 4.0);
+        assert_eq!(r.dnorm_c, 0.2);
+        assert!(!r.no_flow);
+        assert_eq!(r.run, vec![Some((0, 1)), None, None]);
+        assert_eq!(r.x_b(&k, 0), Some(0.5));
+        assert_eq!(r.start[1], RowStart::Node { ix: 0 });
+        assert!(r.flowing[3] && r.flowing[7] && !r.flowing[12]);
+    }
+
+    #[test]
+    fn the_first_node_must_be_within_two_cells_of_the_face() {
+        let dnorm = [1.0; 18];
+        let mut valid = [true; 18];
+        valid[..5].iter_mut().for_each(|v| *v = false);
+        valid[6..8].iter_mut().for_each(|v| *v = false);
+        valid[12..18].iter_mut().for_each(|v| *v = false);
+        let k = kin(&dnorm, &valid);
+        let r = find(&k, &Face::new(90.0), &FreeSurface::flat(&k.grid, 5.0), 0.05);
+        assert_eq!(r.start[0], RowStart::TooFar { ix: 5 });
+        assert_eq!(r.start[1], RowStart::Node { ix: 2 });
+        assert_eq!(r.start[2], RowStart::Masked);
+        assert_eq!(r.run, vec![None, Some((2, 5)), None]);
+    }
+}
