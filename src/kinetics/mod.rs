@@ -263,7 +263,7 @@ pub fn solve_with(
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);
     let (stress, tensile_nodes) = force::stress_field(kin, rheology, &p.p, &region.flowing);
-    if tensile_nodes > 0 {
+    if tensile_nodes > 0 || rheology.k() > std::f64::consts::SQRT_2 {
         warnings.push(format!(
             "σ has a tensile principal stress at {tensile_nodes} nodes with p > 0 (k = {:.4}): \
              cohesionless grains cannot carry it",
