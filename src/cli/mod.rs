@@ -2,7 +2,11 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod compare;
+pub mod correct;
 pub mod pipeline;
+pub mod simulate;
+pub mod spline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -15,11 +19,24 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
+    Correct(correct::Args),
+    /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
+    Spline(spline::Args),
+    /// e_rel (eq. 4.5) between the fields of runs on one grid.
+    Compare(compare::Args),
+    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    Simulate(simulate::Args),
+}
 
 /// Runs the command line's request.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Spline(args)) => spline::run(args),
+        Some(Command::Compare(args)) => compare::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
     }
 }
