@@ -21,9 +21,12 @@ pub mod yield_region;
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
 use crate::scene::Scene;
-use force::{DemForce, ForceSettings, ForcesJson, PloughForce, StressField};
-use rheology::{PressureBingham, Rheology, Stress};
-use surface::{FreeSurface, SolidFraction};
+pub use force::{DemForce, ForceComponents, ForcesJson, PloughForce, StressField};
+pub use rheology::{PressureBingham, Rheology};
+pub use surface::{FreeSurface, SolidFraction};
+
+use force::ForceSettings;
+use rheology::Stress;
 
 /// An error of the kinetics stages: what went wrong and where (field, grid cell, row).
 #[derive(Debug, thiserror::Error)]
@@ -167,6 +170,8 @@ pub struct KineticsResult {
     pub integrated: Vec<bool>,
     /// A of (5.6) at integrated nodes (NaN elsewhere).
     pub ode_a: Vec<f64>,
+    /// Step-doubling estimate of p's discretisation error, relative (see `pressure`).
+    pub step_error: f64,
     pub stress: StressField,
     /// The yield mask: |D| > |D|_c at a valid node ahead of the face, below the surface.
     pub flowing: Vec<bool>,
@@ -258,7 +263,7 @@ pub fn solve_with(
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);
     let (stress, tensile_nodes) = force::stress_field(kin, rheology, &p.p, &region.flowing);
-    if tensile_nodes > 0 {
+    if tensile_nodes > 0 || rheology.k() > std::f64::consts::SQRT_2 {
         warnings.push(format!(
             "σ has a tensile principal stress at {tensile_nodes} nodes with p > 0 (k = {:.4}): \
              cohesionless grains cannot carry it",
@@ -274,6 +279,7 @@ pub fn solve_with(
         pressure: p.p,
         integrated: p.integrated,
         ode_a: p.ode_a,
+        step_error: p.step_error,
         stress,
         flowing: region.flowing,
         yield_boundary,
