@@ -85,11 +85,15 @@ fn difference(t: &[f64], l: usize, a: &mut [[f64; ORDER]; ORDER], k: usize) {
 /// knots `t` (R's `bvalue`: derivative by differencing the coefficients, continuous from the
 /// right). Zero for `deriv >= 4`.
 pub(crate) fn evaluate(t: &[f64], coef: &[f64], x: f64, deriv: u32) -> f64 {
+    evaluate_in(t, coef, interval(t, coef.len(), x), x, deriv)
+}
+
+/// [`evaluate`] with the knot interval `i` of `x` already known.
+pub(crate) fn evaluate_in(t: &[f64], coef: &[f64], i: usize, x: f64, deriv: u32) -> f64 {
     let deriv = deriv as usize;
     if deriv >= ORDER {
         return 0.0;
     }
-    let i = interval(t, coef.len(), x);
     let mut dm = [0.0; ORDER - 1];
     let mut dp = [0.0; ORDER - 1];
     for j in 0..ORDER - 1 {

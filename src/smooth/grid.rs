@@ -8,7 +8,7 @@
 
 use rayon::prelude::*;
 
-use super::{Axis, SmoothingSpline, SplineError};
+use super::{Axis, SmoothingSpline, SplineError, SplineWarning};
 use crate::grid::Grid;
 
 /// Fewest nodes in a run that is smoothed (R needs four distinct x).
@@ -100,15 +100,13 @@ fn smooth_line(
             continue;
         }
         let fail = |source| RunError { start, end, source };
-        let fit = SmoothingSpline::fit(&coord[start..end], &values[start..end], None, spar, false)
-            .map_err(fail)?;
-        if let Some(super::SplineWarning::SparTooLarge { spar, pivot }) = fit.warning() {
-            return Err(fail(SplineError::SparTooLarge {
-                spar: *spar,
-                pivot: *pivot,
-            }));
+        let (fitted, warning) =
+            SmoothingSpline::fitted_values(&coord[start..end], &values[start..end], spar)
+                .map_err(fail)?;
+        if let Some(SplineWarning::SparTooLarge { spar, pivot }) = warning {
+            return Err(fail(SplineError::SparTooLarge { spar, pivot }));
         }
-        values[start..end].copy_from_slice(fit.fitted());
+        values[start..end].copy_from_slice(&fitted);
     }
     Ok(())
 }

@@ -52,6 +52,29 @@ impl SmoothingSpline {
         spar: f64,
         all_knots: bool,
     ) -> Result<Self, SplineError> {
+        Self::fit_with(x, y, w, spar, all_knots, true)
+    }
+
+    /// R's fitted values (at the sorted distinct x) of an unweighted fit with default knots,
+    /// and R's warning if any; the leverages are not computed. This is the grid's path.
+    pub(crate) fn fitted_values(
+        x: &[f64],
+        y: &[f64],
+        spar: f64,
+    ) -> Result<(Vec<f64>, Option<SplineWarning>), SplineError> {
+        let fit = Self::fit_with(x, y, None, spar, false, false)?;
+        Ok((fit.fitted, fit.warning))
+    }
+
+    /// The fit, with or without the leverages and df.
+    fn fit_with(
+        x: &[f64],
+        y: &[f64],
+        w: Option<&[f64]>,
+        spar: f64,
+        all_knots: bool,
+        with_leverages: bool,
+    ) -> Result<Self, SplineError> {
         if !spar.is_finite() {
             return Err(SplineError::BadSpar { spar });
         }
@@ -85,22 +108,33 @@ impl SmoothingSpline {
             warning: None,
         };
         match system.matrix(lambda).factor() {
-            Ok(r) => Ok(spline.solved(&r, system.xwy, &xbar, &ws2)),
+            Ok(r) => Ok(spline.solved(&r, system, &xbar, &ws2, with_leverages)),
             Err(pivot) if spar < 0.5 => Err(SplineError::NotPositiveDefinite { spar, pivot }),
             Err(pivot) => Ok(spline.mean_fallback(pool::mean(y), spar, pivot)),
         }
     }
 
     /// Completes the fit from the Cholesky factor `r` of the system and its right-hand side.
-    fn solved(mut self, r: &Band, mut coef: Vec<f64>, xbar: &[f64], ws2: &[f64]) -> Self {
+    fn solved(
+        mut self,
+        r: &Band,
+        system: System,
+        xbar: &[f64],
+        ws2: &[f64],
+        with_leverages: bool,
+    ) -> Self {
+        let mut coef = system.xwy;
         r.solve(&mut coef);
         self.fitted = xbar
             .iter()
-            .map(|&s| bspline::evaluate(&self.knots, &coef, s, 0))
+            .zip(&system.basis)
+            .map(|(&s, &(l, _))| bspline::evaluate_in(&self.knots, &coef, l, s, 0))
             .collect();
         self.coef = coef;
-        self.leverages = leverages(r, &self.knots, xbar, ws2);
-        self.df = self.leverages.iter().sum();
+        if with_leverages {
+            self.leverages = leverages(r, &self.knots, xbar, &system.basis, ws2);
+            self.df = self.leverages.iter().sum();
+        }
         self
     }
 
@@ -251,6 +285,8 @@ fn knot_vector(xbar: &[f64], nknots: usize) -> Vec<f64> {
 
 /// The pieces of the penalised least-squares system that do not depend on λ.
 struct System {
+    /// Knot interval and basis values at each distinct point.
+    basis: Vec<(usize, [f64; ORDER])>,
     xtwx: Diagonals,
     gram: Diagonals,
     xwy: Vec<f64>,
@@ -261,11 +297,19 @@ impl System {
     /// X'WX, X'Wy (R's `stxwx`), Σ (R's `sgram`) and the trace ratio (R's `sbart`).
     fn assemble(knots: &[f64], xbar: &[f64], data: &Pooled, ws2: &[f64]) -> System {
         let nk = knots.len() - ORDER;
-        let (xtwx, xwy) = cross_products(knots, xbar, &data.ybar, ws2);
+        let basis: Vec<_> = xbar
+            .iter()
+            .map(|&x| {
+                let l = bspline::interval(knots, nk, x);
+                (l, bspline::values(knots, l, x))
+            })
+            .collect();
+        let (xtwx, xwy) = cross_products(nk, &basis, &data.ybar, ws2);
         let gram = penalty_gram(knots);
         let part = 2..nk - 3;
         let ratio = xtwx[0][part.clone()].iter().sum::<f64>() / gram[0][part].iter().sum::<f64>();
         System {
+            basis,
             xtwx,
             gram,
             xwy,
@@ -285,14 +329,17 @@ fn zero_diagonals(nk: usize) -> Diagonals {
     std::array::from_fn(|_| vec![0.0; nk])
 }
 
-/// X'WX (four diagonals) and X'Wy over the distinct points, weights `ws2` (R's `stxwx`).
-fn cross_products(knots: &[f64], xbar: &[f64], ybar: &[f64], ws2: &[f64]) -> (Diagonals, Vec<f64>) {
-    let nk = knots.len() - ORDER;
+/// X'WX (four diagonals) and X'Wy over the distinct points from their basis values, weights
+/// `ws2` (R's `stxwx`).
+fn cross_products(
+    nk: usize,
+    basis: &[(usize, [f64; ORDER])],
+    ybar: &[f64],
+    ws2: &[f64],
+) -> (Diagonals, Vec<f64>) {
     let mut hs = zero_diagonals(nk);
     let mut xwy = vec![0.0; nk];
-    for ((&x, &z), &w2) in xbar.iter().zip(ybar).zip(ws2) {
-        let l = bspline::interval(knots, nk, x);
-        let v = bspline::values(knots, l, x);
+    for ((&(l, v), &z), &w2) in basis.iter().zip(ybar).zip(ws2) {
         let j0 = l + 1 - ORDER;
         for i in 0..ORDER {
             xwy[j0 + i] += w2 * z * v[i];
@@ -334,16 +381,28 @@ fn penalty_gram(knots: &[f64]) -> Diagonals {
 }
 
 /// Leverages `w_i b_iᵀ A⁻¹ b_i` at the distinct points (R's `sslvrg` with `sinerp`). At the
-/// right end R evaluates the basis just inside the last interval.
-fn leverages(r: &Band, knots: &[f64], xbar: &[f64], ws2: &[f64]) -> Vec<f64> {
+/// right end R evaluates the basis just inside the last interval; elsewhere the basis values
+/// are those of X'WX.
+fn leverages(
+    r: &Band,
+    knots: &[f64],
+    xbar: &[f64],
+    basis: &[(usize, [f64; ORDER])],
+    ws2: &[f64],
+) -> Vec<f64> {
     let nk = knots.len() - ORDER;
     let p = r.inverse_band();
     xbar.iter()
+        .zip(basis)
         .zip(ws2)
-        .map(|(&x, &w2)| {
-            let xv = if x >= knots[nk] { knots[nk] - 1e-11 } else { x };
-            let l = bspline::interval(knots, nk, xv);
-            let b = bspline::values(knots, l, xv);
+        .map(|((&x, &(l, b)), &w2)| {
+            let (l, b) = if x >= knots[nk] {
+                let xv = knots[nk] - 1e-11;
+                let l = bspline::interval(knots, nk, xv);
+                (l, bspline::values(knots, l, xv))
+            } else {
+                (l, b)
+            };
             let j = l + 1 - ORDER;
             let quad = p[j][0] * (b[0] * b[0])
                 + 2.0 * p[j][1] * b[0] * b[1]
