@@ -106,6 +106,13 @@ fn smooth_line(
         if let Some(SplineWarning::SparTooLarge { spar, pivot }) = warning {
             return Err(fail(SplineError::SparTooLarge { spar, pivot }));
         }
+        if fitted.len() != end - start {
+            // Node coordinates closer than R's tie tolerance were pooled (h tiny against |X|).
+            return Err(fail(SplineError::TiedNodes {
+                distinct: fitted.len(),
+                nodes: end - start,
+            }));
+        }
         values[start..end].copy_from_slice(&fitted);
     }
     Ok(())

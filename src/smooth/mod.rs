@@ -56,6 +56,8 @@ pub enum SplineError {
         expected: usize,
         found: usize,
     },
+    #[error("only {distinct} of {nodes} node coordinates are distinct to R's tie tolerance")]
+    TiedNodes { distinct: usize, nodes: usize },
     #[error("{axis} {line}, nodes {start}..{end}: {source}")]
     Run {
         axis: Axis,
