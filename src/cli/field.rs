@@ -67,8 +67,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
 /// Prints the forces (ESPM, and DEM when present) and the warnings of a `forces.json` value.
 pub fn print_forces(forces: &serde_json::Value) {
+    print!("{}", forces_text(forces));
+}
+
+/// The forces (ESPM, and DEM when present) and the warnings of a `forces.json` value, as text.
+pub fn forces_text(forces: &serde_json::Value) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let e = &forces["espm"];
-    println!(
+    let _ = writeln!(
+        s,
         "ESPM force per unit width: Fx = {:.6}, Fy = {:.6}, FN = {:.6}, FT = {:.6}",
         e["fx"].as_f64().unwrap_or(f64::NAN),
         e["fy"].as_f64().unwrap_or(f64::NAN),
@@ -76,7 +84,8 @@ pub fn print_forces(forces: &serde_json::Value) {
         e["ft"].as_f64().unwrap_or(f64::NAN)
     );
     if let Some(d) = forces.get("dem") {
-        println!(
+        let _ = writeln!(
+            s,
             "DEM force per unit width:  Fx = {:.6} ± {:.6}, Fy = {:.6} ± {:.6} ({} frames)",
             d["fx"].as_f64().unwrap_or(f64::NAN),
             d["fx_stderr"].as_f64().unwrap_or(f64::NAN),
@@ -87,7 +96,8 @@ pub fn print_forces(forces: &serde_json::Value) {
     }
     if let Some(w) = forces["warnings"].as_array() {
         for w in w {
-            println!("warning: {}", w.as_str().unwrap_or_default());
+            let _ = writeln!(s, "warning: {}", w.as_str().unwrap_or_default());
         }
     }
+    s
 }

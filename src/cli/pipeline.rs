@@ -1,18 +1,118 @@
 //! `espm-post DUMPDIR`: the ESPM pipeline on a dump directory.
 
+use crate::kinematics::samples::VelocitySource;
+use crate::pipeline::post::Choices;
+use crate::pipeline::{CollectSettings, Plan, run_dumps};
+use crate::scene::{Scene, Spar};
+use anyhow::Context;
 use std::path::PathBuf;
 
-/// Arguments of the pipeline run.
-#[derive(Debug, clap::Args)]
+/// Arguments of the pipeline run (DESIGN §5).
+#[derive(Debug, Clone, clap::Args)]
 pub struct Args {
     /// Directory of LIGGGHTS/LAMMPS `dump custom` files.
     pub dumpdir: Option<PathBuf>,
+    /// Scene file [default: DUMPDIR/scene.toml].
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Output directory [default: DUMPDIR/espm].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Grid spacing h (overrides espm.grid).
+    #[arg(long)]
+    pub grid: Option<f64>,
+    /// R smooth.spline spar, or `none` (overrides espm.spar).
+    #[arg(long)]
+    pub spar: Option<Spar>,
+    /// Yield threshold β (overrides espm.beta).
+    #[arg(long)]
+    pub beta: Option<f64>,
+    /// Bulk friction angle φ in degrees (overrides espm.phi_deg).
+    #[arg(long)]
+    pub phi: Option<f64>,
+    /// Bulk density ρ (overrides espm.density).
+    #[arg(long)]
+    pub density: Option<f64>,
+    /// Read only the dump files matching this pattern (`*` and `?` wildcards).
+    #[arg(long)]
+    pub glob: Option<String>,
+    /// Skip a truncated last frame (a running simulation) with a warning instead of failing.
+    #[arg(long)]
+    pub allow_partial: bool,
+    /// Use the dump's own vx, vy columns instead of eq. 4.1 (for dumps written too rarely).
+    #[arg(long)]
+    pub dump_velocities: bool,
+    /// Developing flow: consecutive windows of 15 large-grain diameters of plough travel.
+    #[arg(long)]
+    pub developing: bool,
+    /// Keep only samples in this region of the plough frame: XMIN,XMAX,YMIN,YMAX.
+    #[arg(long, value_delimiter = ',', num_args = 4)]
+    pub region: Option<Vec<f64>>,
+    /// Also write the fields along the row Y as `profile_y{Y}.csv`.
+    #[arg(long)]
+    pub profile_y: Option<f64>,
 }
 
-/// Runs the pipeline.
+impl Args {
+    /// The scene with this command line's overrides, validated again.
+    pub fn scene_with_overrides(&self, mut scene: Scene, origin: &str) -> anyhow::Result<Scene> {
+        if let Some(h) = self.grid {
+            scene.espm.grid = h;
+        }
+        if let Some(s) = self.spar {
+            scene.espm.spar = s;
+        }
+        if let Some(b) = self.beta {
+            scene.espm.beta = b;
+        }
+        if let Some(p) = self.phi {
+            scene.espm.phi_deg = p;
+        }
+        if let Some(r) = self.density {
+            scene.espm.density = Some(r);
+        }
+        scene.validate().map_err(|(key, msg)| {
+            anyhow::anyhow!("{origin} with the command line's overrides: key `{key}`: {msg}")
+        })?;
+        Ok(scene)
+    }
+
+    /// The validated plan of a dump-directory run.
+    pub fn plan(&self) -> anyhow::Result<Plan> {
+        let dir = self
+            .dumpdir
+            .clone()
+            .context("no DUMPDIR given (see espm-post --help)")?;
+        let scene_path = self.scene.clone().unwrap_or_else(|| dir.join("scene.toml"));
+        let scene = Scene::load(&scene_path)?;
+        let scene = self.scene_with_overrides(scene, &scene_path.display().to_string())?;
+        let region = self.region.as_ref().map(|r| [r[0], r[1], r[2], r[3]]);
+        Ok(Plan {
+            out: self.out.clone().unwrap_or_else(|| dir.join("espm")),
+            dir,
+            glob: self.glob.clone(),
+            allow_partial: self.allow_partial,
+            collect: CollectSettings {
+                h: scene.espm.grid,
+                source: if self.dump_velocities {
+                    VelocitySource::DumpColumns
+                } else {
+                    VelocitySource::Displacement
+                },
+                developing: self.developing,
+                region,
+            },
+            profile_y: self.profile_y,
+            choices: Choices::default(),
+            scene,
+        })
+    }
+}
+
+/// Runs the pipeline and prints its summary.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let Some(dir) = args.dumpdir else {
-        anyhow::bail!("no DUMPDIR given (see --help)");
-    };
-    anyhow::bail!("{}: pipeline not wired yet", dir.display())
+    let plan = args.plan()?;
+    let report = run_dumps(&plan)?;
+    print!("{report}");
+    Ok(())
 }

@@ -37,6 +37,20 @@ impl FrameSource for Vec<Frame> {
     }
 }
 
+impl FrameSource for crate::dump::DumpSeries {
+    fn len(&self) -> usize {
+        crate::dump::DumpSeries::len(self)
+    }
+    fn timestep(&self, i: usize) -> u64 {
+        crate::dump::DumpSeries::timestep(self, i)
+    }
+    fn read(&self, i: usize) -> anyhow::Result<Frame> {
+        let mut frame = Frame::default();
+        crate::dump::DumpSeries::read(self, i, &mut frame)?;
+        Ok(frame)
+    }
+}
+
 /// How frames are turned into a binned field.
 #[derive(Debug, Clone)]
 pub struct CollectSettings {

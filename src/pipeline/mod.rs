@@ -4,4 +4,7 @@ pub mod collect;
 
 pub use collect::{CollectSettings, Collected, FrameSource, collect};
 pub mod post;
+pub mod run;
 pub mod velocity_csv;
+
+pub use run::{Plan, Report, run_dumps};

@@ -1,0 +1,195 @@
+//! `espm-post DUMPDIR`: plan → dumps → binned field → outputs, with a printed summary.
+
+use super::collect::{CollectSettings, Collected, collect};
+use super::post::{Choices, PostInput, SurfaceSource, forces_json, solve_windows, write_outputs};
+use super::velocity_csv;
+use crate::atomic_write::write_atomic;
+use crate::dump::{DumpSeries, ReadOptions};
+use crate::grid::Window;
+use crate::kinematics::samples::PloughState;
+use crate::kinetics::force::DemForce;
+use crate::scene::Scene;
+use std::fmt;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// A validated run: everything is checked before the first dump is read.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub dir: PathBuf,
+    pub out: PathBuf,
+    pub scene: Scene,
+    pub glob: Option<String>,
+    pub allow_partial: bool,
+    pub collect: CollectSettings,
+    pub profile_y: Option<f64>,
+    pub choices: Choices,
+}
+
+/// What a run did, for the printed summary.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub frames: usize,
+    pub grains: usize,
+    pub windows: usize,
+    pub time_span: (f64, f64),
+    pub samples: u64,
+    pub megabytes: f64,
+    pub seconds: f64,
+    pub skipped: Vec<String>,
+    pub warnings: Vec<String>,
+    pub outputs: Vec<PathBuf>,
+    /// The content of `forces.json`.
+    pub forces: serde_json::Value,
+    /// Kinematics and kinetics of every window.
+    pub result: super::post::PostResult,
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "frames {}, grains {}, windows {}, time {:.4} to {:.4}, samples {}",
+            self.frames,
+            self.grains,
+            self.windows,
+            self.time_span.0,
+            self.time_span.1,
+            self.samples
+        )?;
+        writeln!(
+            f,
+            "read {:.1} MB in {:.2} s ({:.0} MB/s)",
+            self.megabytes,
+            self.seconds,
+            self.megabytes / self.seconds.max(1e-9)
+        )?;
+        for s in &self.skipped {
+            writeln!(f, "skipped: {s}")?;
+        }
+        for w in &self.warnings {
+            writeln!(f, "warning: {w}")?;
+        }
+        write!(f, "{}", crate::cli::field::forces_text(&self.forces))?;
+        for o in &self.outputs {
+            writeln!(f, "wrote {}", o.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs the pipeline on a dump directory.
+pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
+    let started = Instant::now();
+    let series = DumpSeries::open(
+        &plan.dir,
+        plan.glob.as_deref(),
+        ReadOptions {
+            allow_partial: plan.allow_partial,
+        },
+    )?;
+    let collected = collect(&series, &plan.scene, &plan.collect)?;
+    let mut warnings = series.warnings().to_vec();
+    warnings.extend(collected.warnings.iter().cloned());
+    let mut outputs = write_velocity(plan, &collected)?;
+    let input = PostInput {
+        field: &collected.field,
+        surface: SurfaceSource::SolidFraction,
+        blade_top: median(collected.plough.iter().map(|p| p.blade_top).collect()),
+        dem: collected
+            .field
+            .windows
+            .iter()
+            .map(|w| dem_force(&collected.plough, w))
+            .collect(),
+    };
+    let result = solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density)?;
+    let forces = forces_json(&result, &input, &plan.scene, &warnings)?;
+    outputs.extend(write_outputs(
+        &plan.out,
+        &result,
+        &forces,
+        &plan.scene,
+        plan.profile_y,
+    )?);
+    let dt = plan.scene.dt;
+    Ok(Report {
+        frames: collected.frames,
+        grains: collected.grains,
+        windows: collected.field.windows.len(),
+        time_span: (
+            series.timestep(0) as f64 * dt,
+            series.timestep(series.len() - 1) as f64 * dt,
+        ),
+        samples: collected.samples,
+        megabytes: series.bytes() as f64 / 1e6,
+        seconds: started.elapsed().as_secs_f64(),
+        skipped: series.skipped().to_vec(),
+        warnings,
+        outputs,
+        forces,
+        result,
+    })
+}
+
+/// The median of some values (`None` when there are none).
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// The direct DEM force on the plough, Σ f over its atoms, averaged over the frames of a
+/// window, with the standard error of that mean (frames taken as independent).
+pub fn dem_force(plough: &[PloughState], w: &Window) -> Option<DemForce> {
+    let f: Vec<[f64; 2]> = plough
+        .iter()
+        .filter(|p| p.t >= w.t_start && p.t <= w.t_end)
+        .filter_map(|p| p.force)
+        .collect();
+    if f.is_empty() {
+        return None;
+    }
+    let n = f.len() as f64;
+    let stat = |c: usize| {
+        let m = f.iter().map(|v| v[c]).sum::<f64>() / n;
+        let var = if f.len() > 1 {
+            f.iter().map(|v| (v[c] - m).powi(2)).sum::<f64>() / (n - 1.0)
+        } else {
+            0.0
+        };
+        (m, (var / n).sqrt())
+    };
+    let ((fx, sx), (fy, sy)) = (stat(0), stat(1));
+    Some(DemForce {
+        fx,
+        fy,
+        fx_stderr: sx,
+        fy_stderr: sy,
+        frames: f.len(),
+    })
+}
+
+/// `velocity.csv` (all windows pooled) and, for developing flow, one file per window.
+fn write_velocity(plan: &Plan, c: &Collected) -> anyhow::Result<Vec<PathBuf>> {
+    let grid = &c.field.grid;
+    let pooled = velocity_csv::pooled(&c.field.windows);
+    let path = plan.out.join("velocity.csv");
+    write_atomic(&path, velocity_csv::render(grid, &pooled).as_bytes())?;
+    let mut written = vec![path];
+    if c.field.windows.len() > 1 {
+        for (k, w) in c.field.windows.iter().enumerate() {
+            let path = plan.out.join(format!("velocity_window{k}.csv"));
+            write_atomic(&path, velocity_csv::render(grid, w).as_bytes())?;
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
