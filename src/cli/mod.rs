@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod demo;
 pub mod field;
 pub mod pipeline;
 pub mod simulate;
@@ -23,6 +24,8 @@ pub struct Cli {
 pub enum Command {
     /// The kinetics on a velocity field given on the grid (PIV, another code), skipping dumps.
     Field(field::Args),
+    /// The built-in default scene through the built-in DEM and the ESPM pipeline.
+    Demo(demo::Args),
     /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
     Correct(correct::Args),
     /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
@@ -38,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Demo(a)) => demo::run(a),
         Some(Command::Field(a)) => field::run(a),
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),

@@ -51,6 +51,13 @@ pub struct Args {
     /// Also write the fields along the row Y as `profile_y{Y}.csv`.
     #[arg(long)]
     pub profile_y: Option<f64>,
+    /// Also compute the force with each open choice moved one at a time (β 0.02/0.1, spar
+    /// none/0.9, h 1.0, first-order edges, flat surface): a table in forces.json and a tornado.
+    #[arg(long)]
+    pub sensitivity: bool,
+    /// Also write field maps (V, D, |D| with the yield boundary, pressure, dilatation).
+    #[arg(long)]
+    pub plots: bool,
 }
 
 impl Args {
@@ -104,6 +111,8 @@ impl Args {
             },
             profile_y: self.profile_y,
             choices: Choices::default(),
+            sensitivity: self.sensitivity,
+            plots: self.plots,
             scene,
         })
     }

@@ -8,3 +8,5 @@ pub mod run;
 pub mod velocity_csv;
 
 pub use run::{Plan, Report, run_dumps};
+pub mod plots;
+pub mod sensitivity;

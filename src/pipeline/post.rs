@@ -145,6 +145,17 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// The ESPM force per unit width, averaged over the windows.
+pub fn mean_force(result: &PostResult) -> crate::kinetics::force::ForceComponents {
+    let comps = |f: fn(&KineticsResult) -> f64| result.kinetics.iter().map(f).collect::<Vec<_>>();
+    crate::kinetics::force::ForceComponents {
+        fx: mean_sd(&comps(|k| k.force.per_width.fx)).0,
+        fy: mean_sd(&comps(|k| k.force.per_width.fy)).0,
+        f_n: mean_sd(&comps(|k| k.force.per_width.f_n)).0,
+        f_t: mean_sd(&comps(|k| k.force.per_width.f_t)).0,
+    }
+}
+
 /// The content of `forces.json`: DESIGN §5's keys from the last window's kinetics, with
 /// `espm` the mean over windows and, for several windows, `windows` (each window's forces)
 /// and `espm_spread` (their standard deviation).
@@ -158,11 +169,11 @@ pub fn forces_json(
     let dem = mean_dem(&input.dem);
     let mut json = last.forces_json(scene, dem);
     let comps = |f: fn(&KineticsResult) -> f64| result.kinetics.iter().map(f).collect::<Vec<_>>();
-    let (fx, sfx) = mean_sd(&comps(|k| k.force.per_width.fx));
-    let (fy, sfy) = mean_sd(&comps(|k| k.force.per_width.fy));
-    let (f_n, sfn) = mean_sd(&comps(|k| k.force.per_width.f_n));
-    let (f_t, sft) = mean_sd(&comps(|k| k.force.per_width.f_t));
-    json.espm = crate::kinetics::force::ForceComponents { fx, fy, f_n, f_t };
+    let sd = |f: fn(&KineticsResult) -> f64| mean_sd(&comps(f)).1;
+    let (sfx, sfy) = (sd(|k| k.force.per_width.fx), sd(|k| k.force.per_width.fy));
+    let (sfn, sft) = (sd(|k| k.force.per_width.f_n), sd(|k| k.force.per_width.f_t));
+    json.espm = mean_force(result);
+    let crate::kinetics::force::ForceComponents { fx, fy, f_n, f_t } = json.espm;
     let w = scene.plough.width;
     json.espm_total = crate::kinetics::force::ForceComponents {
         fx: fx * w,

@@ -24,6 +24,10 @@ pub struct Plan {
     pub collect: CollectSettings,
     pub profile_y: Option<f64>,
     pub choices: Choices,
+    /// Also run the force with each open choice moved (`forces.json` `sensitivity`, tornado).
+    pub sensitivity: bool,
+    /// Also write field maps (PNG and SVG).
+    pub plots: bool,
 }
 
 /// What a run did, for the printed summary.
@@ -104,7 +108,16 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
             .collect(),
     };
     let result = solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density)?;
-    let forces = forces_json(&result, &input, &plan.scene, &warnings)?;
+    let mut forces = forces_json(&result, &input, &plan.scene, &warnings)?;
+    if plan.sensitivity {
+        let v =
+            super::sensitivity::variants(plan, &series, &input, super::post::mean_force(&result));
+        outputs.extend(super::sensitivity::tornado(&plan.out, &v)?);
+        forces["sensitivity"] = serde_json::to_value(v)?;
+    }
+    if plan.plots {
+        outputs.extend(super::plots::field_maps(&plan.out, &result, &plan.scene)?);
+    }
     outputs.extend(write_outputs(
         &plan.out,
         &result,

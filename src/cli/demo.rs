@@ -1,0 +1,62 @@
+//! `espm-post demo [-o DIR]`: the built-in default scene (the paper's Table 1 scaled down)
+//! through the built-in DEM, then the ESPM pipeline; prints the forces and where outputs are.
+
+use crate::dem::{RunOptions, demo::demo_scene};
+use crate::kinematics::samples::VelocitySource;
+use crate::pipeline::post::Choices;
+use crate::pipeline::{CollectSettings, Plan, run_dumps};
+use anyhow::Context;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// Arguments of `demo`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Directory for the dumps (`DIR/dumps`) and the ESPM outputs (`DIR/dumps/espm`).
+    #[arg(short = 'o', long = "out", default_value = "espm-demo")]
+    pub out: PathBuf,
+    /// Worker threads (0 = all cores); results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// Runs the demo.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let scene = demo_scene();
+    let dumps = a.out.join("dumps");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .context("starting worker threads")?;
+    let opts = RunOptions {
+        progress: std::io::stderr().is_terminal(),
+    };
+    println!(
+        "demo scene: {} (built-in DEM)",
+        dumps.join("scene.toml").display()
+    );
+    let report = pool
+        .install(|| crate::dem::simulate(&scene, &dumps, &opts))
+        .context("simulating the demo scene")?;
+    super::simulate::print_report(&report, &dumps, pool.current_num_threads());
+    let plan = Plan {
+        out: dumps.join("espm"),
+        dir: dumps.clone(),
+        scene: scene.clone(),
+        glob: None,
+        allow_partial: false,
+        collect: CollectSettings {
+            h: scene.espm.grid,
+            source: VelocitySource::Displacement,
+            developing: false,
+            region: None,
+        },
+        profile_y: None,
+        choices: Choices::default(),
+        sensitivity: false,
+        plots: true,
+    };
+    let summary = pool.install(|| run_dumps(&plan))?;
+    print!("{summary}");
+    Ok(())
+}
