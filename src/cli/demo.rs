@@ -20,6 +20,12 @@ pub struct Args {
     pub threads: usize,
 }
 
+/// The demo's start-up, left out of the averages: the first half of the plough's travel, over
+/// which the heap in front of it grows (the force settles after about 20 units).
+fn start_up(scene: &crate::scene::Scene) -> f64 {
+    0.5 * scene.dem.travel / scene.plough.speed
+}
+
 /// Runs the demo.
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scene = demo_scene();
@@ -50,6 +56,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             source: VelocitySource::Displacement,
             developing: false,
             region: None,
+            from_time: Some(start_up(&scene)),
         },
         profile_y: None,
         choices: Choices::default(),

@@ -48,6 +48,9 @@ pub struct Args {
     /// Keep only samples in this region of the plough frame: XMIN,XMAX,YMIN,YMAX.
     #[arg(long, value_delimiter = ',', num_args = 4)]
     pub region: Option<Vec<f64>>,
+    /// Leave out the frames before this time (the run's start-up: settling, the heap growing).
+    #[arg(long)]
+    pub from_time: Option<f64>,
     /// Also write the fields along the row Y as `profile_y{Y}.csv`.
     #[arg(long)]
     pub profile_y: Option<f64>,
@@ -108,6 +111,7 @@ impl Args {
                 },
                 developing: self.developing,
                 region,
+                from_time: self.from_time,
             },
             profile_y: self.profile_y,
             choices: Choices::default(),

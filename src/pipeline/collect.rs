@@ -51,6 +51,24 @@ impl FrameSource for crate::dump::DumpSeries {
     }
 }
 
+/// The frames of a source from index `start` on.
+struct From<'a> {
+    src: &'a dyn FrameSource,
+    start: usize,
+}
+
+impl FrameSource for From<'_> {
+    fn len(&self) -> usize {
+        self.src.len() - self.start
+    }
+    fn timestep(&self, i: usize) -> u64 {
+        self.src.timestep(self.start + i)
+    }
+    fn read(&self, i: usize) -> anyhow::Result<Frame> {
+        self.src.read(self.start + i)
+    }
+}
+
 /// How frames are turned into a binned field.
 #[derive(Debug, Clone)]
 pub struct CollectSettings {
@@ -59,6 +77,9 @@ pub struct CollectSettings {
     /// Developing flow (windows of 15 large diameters of travel) instead of one window.
     pub developing: bool,
     pub region: Option<[f64; 4]>,
+    /// Frames before this time are left out (the start-up of a run: settling, the heap's
+    /// growth).
+    pub from_time: Option<f64>,
 }
 
 /// The binned field and what was learnt about the run on the way.
@@ -78,17 +99,27 @@ pub struct Collected {
 /// Frames read per batch per thread: bounded memory, enough work to share.
 const FRAMES_PER_THREAD: usize = 4;
 
-/// Reads every frame of `src`, samples and bins them.
+/// Reads every frame of `src` (from `cs.from_time` on), samples and bins them.
 pub fn collect(
     src: &dyn FrameSource,
     scene: &Scene,
     cs: &CollectSettings,
 ) -> anyhow::Result<Collected> {
+    let start = match cs.from_time {
+        Some(t0) => (0..src.len())
+            .find(|&i| src.timestep(i) as f64 * scene.dt >= t0)
+            .unwrap_or(src.len()),
+        None => 0,
+    };
+    let src = &From { src, start };
     let n = src.len();
     let pairs_needed = matches!(cs.source, VelocitySource::Displacement);
     if n == 0 || (pairs_needed && n < 2) {
         anyhow::bail!(
-            "{n} frame(s): eq. 4.1 needs at least two frames (or use --dump-velocities with one)"
+            "{n} frame(s){}: eq. 4.1 needs at least two frames (or use --dump-velocities with one)",
+            cs.from_time.map_or(String::new(), |t| format!(
+                " from time {t} on (--from-time)"
+            ))
         );
     }
     let ss = SampleSettings::from_scene(scene, cs.source);
@@ -271,6 +302,7 @@ mod tests {
             source: VelocitySource::Displacement,
             developing: false,
             region: None,
+            from_time: None,
         };
         let c = collect(&frames, &scene, &cs).unwrap();
         assert_eq!((c.frames, c.grains, c.samples), (6, 160, 800));
@@ -317,6 +349,7 @@ mod tests {
             source: VelocitySource::Displacement,
             developing: false,
             region: None,
+            from_time: None,
         };
         let c = collect(&frames, &scene, &cs).unwrap();
         assert!(

@@ -25,7 +25,9 @@ pub fn field_maps(out: &Path, result: &PostResult, scene: &Scene) -> anyhow::Res
     } else {
         ("d.u.", "1/t.u.", "d.u./t.u.", "p.u.")
     };
-    let maps: [(&str, &str, &[f64], &[bool], String, bool); 8] = [
+    // (file name, title, values, valid, colour-bar label, with the yield boundary)
+    type Map<'a> = (&'a str, &'a str, &'a [f64], &'a [bool], String, bool);
+    let maps: [Map; 8] = [
         (
             "vx",
             "V_x, plough frame (Fig. 5a)",

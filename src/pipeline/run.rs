@@ -125,14 +125,13 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         &plan.scene,
         plan.profile_y,
     )?);
-    let dt = plan.scene.dt;
     Ok(Report {
         frames: collected.frames,
         grains: collected.grains,
         windows: collected.field.windows.len(),
         time_span: (
-            series.timestep(0) as f64 * dt,
-            series.timestep(series.len() - 1) as f64 * dt,
+            collected.plough.first().map_or(0.0, |p| p.t),
+            collected.plough.last().map_or(0.0, |p| p.t),
         ),
         samples: collected.samples,
         megabytes: series.bytes() as f64 / 1e6,

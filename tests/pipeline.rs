@@ -1,0 +1,228 @@
+//! `espm-post DUMPDIR` end to end: a real LIGGGHTS fixture, a synthetic dump with known motion
+//! through files, and bad input at the command line.
+
+mod util;
+
+use espm::dump::write::{Style, write_frame};
+use espm::dump::{Boundary, Frame, SimBox};
+use std::path::Path;
+use util::{espm_post, repo, text};
+
+fn read_json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+#[test]
+fn real_liggghts_fixture_gives_finite_forces_and_every_output() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = repo("fixtures/liggghts/plough_small");
+    let o = espm_post(&[dir.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("frames 61") && stdout.contains("grains 517"),
+        "{stdout}"
+    );
+    let f = read_json(&out.path().join("forces.json"));
+    for k in ["fx", "fy", "fn", "ft"] {
+        assert!(f["espm"][k].as_f64().unwrap().is_finite(), "{f}");
+    }
+    assert!(
+        f["espm"]["fx"].as_f64().unwrap() < 0.0,
+        "the draft resists the motion: {f}"
+    );
+    assert_eq!(f["dem"]["frames"], 61);
+    let v = std::fs::read_to_string(out.path().join("velocity.csv")).unwrap();
+    assert!(v.starts_with("X,Y,vx,vy,count,solid_fraction\n"));
+    for name in ["fields.h5", "fields.vti"] {
+        assert!(out.path().join(name).is_file(), "{name}");
+    }
+}
+
+#[test]
+fn per_processor_pieces_of_a_two_rank_run_are_merged() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = repo("fixtures/liggghts/plough_mpi2");
+    let o = espm_post(&[dir.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("frames 3"),
+        "{}",
+        text(&o)
+    );
+}
+
+/// A 2D lattice of grains in rigid translation plus simple shear, the plough (type 2) moving
+/// at v_c: every frame written as LAMMPS writes it.
+fn write_lattice_dumps(dir: &Path, u0: f64, shear: f64, vc: f64) {
+    let lattice: Vec<[f64; 2]> = (0..40)
+        .flat_map(|i| (0..12).map(move |j| [4.0 + 0.25 * i as f64, 1.125 + 0.25 * j as f64]))
+        .collect();
+    for n in 0..5u64 {
+        let t = n as f64 * 0.01;
+        let mut pos: Vec<[f64; 2]> = lattice
+            .iter()
+            .map(|p| [p[0] + (u0 + shear * p[1]) * t, p[1]])
+            .collect();
+        pos.push([2.0 + vc * t, 1.0]);
+        pos.push([1.8 + vc * t, 1.3]);
+        let k = pos.len();
+        let frame = Frame {
+            timestep: 100 * n,
+            sim_box: SimBox {
+                lo: [0.0, 0.0, -0.5],
+                hi: [50.0, 20.0, 0.5],
+                tilt: None,
+                boundary: [
+                    (Boundary::Fixed, Boundary::Fixed),
+                    (Boundary::Fixed, Boundary::Shrink),
+                    (Boundary::Periodic, Boundary::Periodic),
+                ],
+            },
+            columns: vec![],
+            id: (1..=k as u64).rev().collect(),
+            kind: (0..k).map(|i| if i + 2 < k { 1 } else { 2 }).collect(),
+            pos: [
+                pos.iter().map(|p| p[0]).collect(),
+                pos.iter().map(|p| p[1]).collect(),
+                vec![0.0; k],
+            ],
+            vel: None,
+            force: None,
+            radius: Some(vec![0.1; k]),
+            extra: vec![],
+        };
+        let mut bytes = Vec::new();
+        write_frame(&mut bytes, &frame, Style::Lammps).unwrap();
+        std::fs::write(dir.join(format!("lattice.{}.txt", 100 * n)), bytes).unwrap();
+    }
+}
+
+#[test]
+fn a_sheared_lattice_bins_to_the_imposed_velocity_through_files() {
+    let dumps = tempfile::tempdir().unwrap();
+    let (u0, shear, vc) = (0.5, 0.4, 2.0);
+    write_lattice_dumps(dumps.path(), u0, shear, vc);
+    std::fs::write(
+        dumps.path().join("scene.toml"),
+        "dt = 1.0e-4\n[plough]\nspeed = 2.0\ndepth = 3.0\n[espm]\ndensity = 1.0\n",
+    )
+    .unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let o = espm_post(&[
+        dumps.path().to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(out.path().join("velocity.csv")).unwrap();
+    let mut nodes = 0;
+    for line in csv.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+        // Lattice rows at y = 1.125 + 0.25 j; the tip at y = 1: a node's cell
+        // [Y − 0.25, Y + 0.25) holds the rows with Y − 0.25 ≤ 0.125 + 0.25 j < Y + 0.25.
+        let rows: Vec<f64> = (0..12)
+            .map(|j| 0.125 + 0.25 * j as f64)
+            .filter(|y| *y >= v[1] - 0.25 && *y < v[1] + 0.25)
+            .collect();
+        let mean_y = 1.0 + rows.iter().sum::<f64>() / rows.len() as f64;
+        let expect = u0 + shear * mean_y - vc;
+        assert!(
+            (v[2] - expect).abs() < 1e-6,
+            "{line}: vx {} vs {expect}",
+            v[2]
+        );
+        assert!(v[3].abs() < 1e-6, "{line}");
+        nodes += 1;
+    }
+    assert!(nodes > 50, "{csv}");
+}
+
+#[test]
+fn bad_input_names_the_place_and_writes_nothing() {
+    let out = tempfile::tempdir().unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    std::fs::write(empty.path().join("scene.toml"), "").unwrap();
+    let o = espm_post(&[
+        empty.path().to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains(empty.path().to_str().unwrap()),
+        "{}",
+        text(&o)
+    );
+    let bad_scene = tempfile::tempdir().unwrap();
+    write_lattice_dumps(bad_scene.path(), 0.0, 0.0, 1.0);
+    std::fs::write(
+        bad_scene.path().join("scene.toml"),
+        "[plough]\nangle_deg = 120.0\n",
+    )
+    .unwrap();
+    let o = espm_post(&[
+        bad_scene.path().to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("plough.angle_deg"),
+        "{}",
+        text(&o)
+    );
+    let o = espm_post(&[
+        bad_scene.path().to_str().unwrap(),
+        "--grid=-1",
+        "--scene",
+        "/nonexistent/scene.toml",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scene.toml"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(
+        std::fs::read_dir(out.path()).unwrap().count(),
+        0,
+        "nothing written"
+    );
+}
+
+#[test]
+fn field_command_gives_the_lithostatic_force_of_a_simple_shear_at_phi_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut csv = String::from("X,Y,vx,vy\n");
+    for j in -2..25 {
+        for i in -30..60 {
+            let (x, y) = (0.5 * i as f64, 0.5 * j as f64);
+            csv.push_str(&format!("{x},{y},{},0\n", -10.0 + 0.5 * y));
+        }
+    }
+    let field = dir.path().join("shear.csv");
+    std::fs::write(&field, csv).unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[espm]\ndensity = 1.0\nphi_deg = 0.0\n[plough]\ndepth = 10.0\n",
+    )
+    .unwrap();
+    let o = espm_post(&[
+        "field",
+        field.to_str().unwrap(),
+        "--scene",
+        scene.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let f = read_json(&dir.path().join("forces.json"));
+    let a = 50f64.to_radians();
+    let magnitude = 10.0 * 10.0 / (2.0 * a.sin());
+    let (fx, fy) = (
+        f["espm"]["fx"].as_f64().unwrap(),
+        f["espm"]["fy"].as_f64().unwrap(),
+    );
+    assert!((fx + magnitude * a.sin()).abs() < 1e-6 * magnitude, "{f}");
+    assert!((fy + magnitude * a.cos()).abs() < 1e-6 * magnitude, "{f}");
+}
