@@ -2,6 +2,7 @@
 //! (Sonar, Modi & Sharma, J. Fluid Mech. 2019). See `ARCHITECTURE.md` for the stages.
 
 pub mod cli;
+pub mod deck;
 pub mod dem;
 pub mod dump;
 pub mod grid;

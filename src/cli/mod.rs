@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod deck;
 pub mod pipeline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
@@ -15,11 +16,15 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Write a LIGGGHTS/LAMMPS input deck for a scene.
+    Deck(deck::Args),
+}
 
 /// Runs the command line's request.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Deck(args)) => deck::run(args),
     }
 }

@@ -1,0 +1,256 @@
+//! The LIGGGHTS bridge end to end with the real engine: deck → run → dumps and force file.
+//! Skipped, with a message, when `liggghts` is not on PATH. Also reads the committed fixtures
+//! of a real run (no engine needed).
+
+use espm::deck::{self, DeckOptions, Engine, Layout, PloughModel, run};
+use espm::scene::Scene;
+use std::path::{Path, PathBuf};
+
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/liggghts")
+}
+
+/// A small true-2D scene: 20 long, bed 4, depth 2, travel 4 at v_c = 10 (about 240 grains).
+fn small_scene() -> (Scene, Layout) {
+    let mut scene = Scene::default();
+    scene.plough.depth = 2.0;
+    let mut layout = Layout::defaults(&scene);
+    layout.length = 20.0;
+    layout.bed_height = 4.0;
+    layout.travel = 4.0;
+    layout.settle_steps = layout.default_settle_steps(&scene);
+    (scene, layout)
+}
+
+/// A small quasi-2D slab (plane = "xz", one lattice site across its width 1.25).
+fn small_slab() -> (Scene, Layout) {
+    let mut scene = Scene::default();
+    scene.plane = espm::scene::Plane::Xz;
+    scene.plough.width = 1.25;
+    scene.plough.depth = 1.5;
+    let mut layout = Layout::defaults(&scene);
+    layout.length = 14.0;
+    layout.bed_height = 3.0;
+    layout.travel = 3.0;
+    layout.settle_steps = layout.default_settle_steps(&scene);
+    (scene, layout)
+}
+
+fn engine_or_skip(engine: Engine, test: &str) -> bool {
+    let (binary, package) = match engine {
+        Engine::Liggghts => ("liggghts", "liggghts"),
+        Engine::Lammps => ("lmp", "lammps"),
+    };
+    if run::on_path(binary) {
+        true
+    } else {
+        eprintln!("SKIPPED {test}: `{binary}` is not on PATH (apt-get install -y {package})");
+        false
+    }
+}
+
+/// Minimal `dump custom` reading: (timestep, rows of name → value) of one file.
+fn read_dump(path: &Path) -> (u64, Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "ITEM: TIMESTEP", "{}", path.display());
+    let step: u64 = lines[1].trim().parse().unwrap();
+    let n: usize = lines[3].trim().parse().unwrap();
+    let names: Vec<String> = lines[8]
+        .strip_prefix("ITEM: ATOMS ")
+        .unwrap()
+        .split_whitespace()
+        .map(String::from)
+        .collect();
+    let rows: Vec<Vec<f64>> = lines[9..]
+        .iter()
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), n, "{}", path.display());
+    assert!(rows.iter().all(|r| r.len() == names.len()));
+    (step, names, rows)
+}
+
+/// The force history: (step, fx, fy) rows after the `#` header lines.
+fn read_force(path: &Path) -> Vec<(u64, f64, f64)> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (
+                w[0].parse().unwrap(),
+                w[1].parse().unwrap(),
+                w[2].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn dumps_in(dir: &Path, ext_rank: bool) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            let parts: Vec<&str> = name.split('.').collect();
+            name.starts_with("plough.") && parts.len() == if ext_rank { 4 } else { 3 }
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn the_fixture_scenes_parse_and_name_the_plough() {
+    for dir in ["plough_small", "plough_mpi2"] {
+        let s = Scene::load(&fixtures().join(dir).join("scene.toml")).unwrap();
+        assert_eq!(
+            (s.plough.atom_type, s.plough.angle_deg, s.plough.depth),
+            (2, 50.0, 3.0)
+        );
+    }
+}
+
+#[test]
+fn the_fixture_frames_are_plough_runs_with_the_readers_columns() {
+    let dir = fixtures().join("plough_small");
+    let files = dumps_in(&dir, false);
+    assert_eq!(files.len(), 61);
+    let mut steps = Vec::new();
+    for f in &files {
+        let (step, names, rows) = read_dump(f);
+        assert_eq!(
+            names,
+            [
+                "id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz", "radius"
+            ]
+        );
+        assert!(rows.iter().all(|r| r[4] == 0.0 && r[7] == 0.0), "true 2D");
+        let tip = rows
+            .iter()
+            .filter(|r| r[1] == 2.0)
+            .map(|r| r[2])
+            .fold(f64::MIN, f64::max);
+        // The tip moves at v_c = 10 from x = 6 at step 155000.
+        assert!((tip - (6.0 + 10.0 * 1e-4 * (step - 155_000) as f64)).abs() < 1e-3);
+        steps.push(step);
+    }
+    steps.sort();
+    assert_eq!(steps.first(), Some(&155_000));
+    assert!(steps.windows(2).all(|w| w[1] - w[0] == 250));
+    let force = read_force(&dir.join("plough_force.txt"));
+    assert_eq!(force.len(), 150);
+    let mean_fx = force.iter().map(|f| f.1).sum::<f64>() / force.len() as f64;
+    assert!(mean_fx < 0.0, "the grains push the plough back: {mean_fx}");
+}
+
+#[test]
+fn the_mpi_fixture_splits_each_frame_over_two_ranks() {
+    let dir = fixtures().join("plough_mpi2");
+    let files = dumps_in(&dir, true);
+    assert_eq!(files.len(), 6);
+    for pair in files.chunks(2) {
+        let (s0, _, r0) = read_dump(&pair[0]);
+        let (s1, _, r1) = read_dump(&pair[1]);
+        assert_eq!(s0, s1);
+        let mut ids: Vec<i64> = r0.iter().chain(&r1).map(|r| r[0] as i64).collect();
+        let n = ids.len();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), n, "no atom in both pieces");
+        assert!(!r0.is_empty() && !r1.is_empty());
+    }
+}
+
+#[test]
+fn a_hostile_name_is_refused_before_anything_is_written() {
+    let (scene, layout) = small_scene();
+    let opts = DeckOptions {
+        name: "plough\nshell rm -rf /".into(),
+        ..Default::default()
+    };
+    let err = deck::build(&scene, &layout, &opts).unwrap_err();
+    assert!(err.to_string().contains("`--name`"), "{err}");
+}
+
+/// Runs a deck and checks its dumps and force file; returns the mean of the force's x column.
+fn run_and_check(scene: &Scene, layout: &Layout, opts: &DeckOptions) -> f64 {
+    let built = deck::build(scene, layout, opts).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    deck::write(dir.path(), scene, &built).unwrap();
+    let result = run::run_engine(dir.path(), opts.engine, 1).unwrap();
+    eprintln!("{:?}: {}", opts.engine, result.summary());
+    let m = &built.manifest;
+    assert_eq!(result.steps, m.total_steps);
+    assert!(result.grains > 100, "{}", result.summary());
+    assert!(result.warnings.is_empty(), "{:?}", result.warnings);
+    let files = dumps_in(dir.path(), false);
+    assert_eq!(files.len() as u64, m.plough_steps / m.dump_every + 1);
+    for f in &files {
+        let (_, names, rows) = read_dump(f);
+        assert_eq!(
+            names,
+            [
+                "id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz", "radius"
+            ]
+        );
+        let plough = rows.iter().filter(|r| r[1] == 2.0).count();
+        assert_eq!(plough, m.plough_atoms);
+        assert!(rows.iter().flatten().all(|v| v.is_finite()));
+    }
+    let force = read_force(&dir.path().join(&m.force_file));
+    assert_eq!(force.len() as u64, m.plough_steps / m.dump_every);
+    assert!(force.iter().all(|f| f.1.is_finite() && f.2.is_finite()));
+    let copied = Scene::load(&dir.path().join("scene.toml")).unwrap();
+    assert_eq!(&copied, scene);
+    force.iter().map(|f| f.1).sum::<f64>() / force.len() as f64
+}
+
+#[test]
+fn deck_runs_on_liggghts_and_gives_dumps_and_a_finite_force() {
+    if !engine_or_skip(
+        Engine::Liggghts,
+        "deck_runs_on_liggghts_and_gives_dumps_and_a_finite_force",
+    ) {
+        return;
+    }
+    let (scene, layout) = small_scene();
+    let fx = run_and_check(&scene, &layout, &DeckOptions::default());
+    assert!(fx < 0.0, "the bed resists the plough: mean fx {fx}");
+}
+
+#[test]
+fn deck_runs_on_lammps_and_gives_dumps_and_a_finite_force() {
+    if !engine_or_skip(
+        Engine::Lammps,
+        "deck_runs_on_lammps_and_gives_dumps_and_a_finite_force",
+    ) {
+        return;
+    }
+    let (scene, layout) = small_scene();
+    let opts = DeckOptions {
+        engine: Engine::Lammps,
+        ..Default::default()
+    };
+    let fx = run_and_check(&scene, &layout, &opts);
+    assert!(fx < 0.0, "the bed resists the plough: mean fx {fx}");
+}
+
+#[test]
+fn the_mesh_plough_runs_on_liggghts_in_a_slab() {
+    if !engine_or_skip(
+        Engine::Liggghts,
+        "the_mesh_plough_runs_on_liggghts_in_a_slab",
+    ) {
+        return;
+    }
+    let (scene, layout) = small_slab();
+    let opts = DeckOptions {
+        plough: PloughModel::Mesh,
+        ..Default::default()
+    };
+    let fx = run_and_check(&scene, &layout, &opts);
+    assert!(fx < 0.0, "the bed resists the plate: mean fx {fx}");
+}
