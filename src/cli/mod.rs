@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod deck;
 pub mod pipeline;
+pub mod simulate;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -19,6 +20,8 @@ pub struct Cli {
 pub enum Command {
     /// Write a LIGGGHTS/LAMMPS input deck for a scene.
     Deck(deck::Args),
+    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    Simulate(simulate::Args),
 }
 
 /// Runs the command line's request.
@@ -26,5 +29,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Deck(args)) => deck::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
     }
 }
