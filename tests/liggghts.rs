@@ -12,27 +12,25 @@ fn fixtures() -> PathBuf {
 
 /// A small true-2D scene: 20 long, bed 4, depth 2, travel 4 at v_c = 10 (about 240 grains).
 fn small_scene() -> (Scene, Layout) {
-    let mut scene = Scene::default();
-    scene.plough.depth = 2.0;
-    let mut layout = Layout::defaults(&scene);
-    layout.length = 20.0;
-    layout.bed_height = 4.0;
-    layout.travel = 4.0;
-    layout.settle_steps = layout.default_settle_steps(&scene);
+    let scene = Scene::parse(
+        "[plough]\ndepth = 2.0\n\
+         [dem]\nbed_length = 20.0\nbed_height = 4.0\ntravel = 4.0\nsettle_time = 4.0\n",
+        "small scene",
+    )
+    .unwrap();
+    let layout = Layout::for_scene(&scene).unwrap();
     (scene, layout)
 }
 
-/// A small quasi-2D slab (plane = "xz", one lattice site across its width 1.25).
+/// A small quasi-2D slab (plane = "xz", one lattice site across its width 1.0).
 fn small_slab() -> (Scene, Layout) {
-    let mut scene = Scene::default();
-    scene.plane = espm::scene::Plane::Xz;
-    scene.plough.width = 1.25;
-    scene.plough.depth = 1.5;
-    let mut layout = Layout::defaults(&scene);
-    layout.length = 14.0;
-    layout.bed_height = 3.0;
-    layout.travel = 3.0;
-    layout.settle_steps = layout.default_settle_steps(&scene);
+    let scene = Scene::parse(
+        "plane = \"xz\"\n[plough]\ndepth = 1.5\nwidth = 1.0\n\
+         [dem]\nbed_length = 14.0\nbed_height = 3.0\ntravel = 3.0\nsettle_time = 4.0\n",
+        "small slab",
+    )
+    .unwrap();
+    let layout = Layout::for_scene(&scene).unwrap();
     (scene, layout)
 }
 
@@ -253,4 +251,45 @@ fn the_mesh_plough_runs_on_liggghts_in_a_slab() {
     };
     let fx = run_and_check(&scene, &layout, &opts);
     assert!(fx < 0.0, "the bed resists the plate: mean fx {fx}");
+}
+
+#[test]
+fn two_mpi_ranks_write_per_rank_dumps_of_every_atom() {
+    if !engine_or_skip(
+        Engine::Liggghts,
+        "two_mpi_ranks_write_per_rank_dumps_of_every_atom",
+    ) || !run::on_path("mpirun")
+    {
+        return;
+    }
+    let (scene, layout) = small_scene();
+    let built = deck::build(&scene, &layout, &DeckOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    deck::write(dir.path(), &scene, &built).unwrap();
+    let result = run::run_engine(dir.path(), Engine::Liggghts, 2).unwrap();
+    eprintln!("2 ranks: {}", result.summary());
+    assert_eq!(result.ranks, 2);
+    let m = &built.manifest;
+    let pieces = dumps_in(dir.path(), true);
+    let frames = m.plough_steps / m.dump_every + 1;
+    assert_eq!(pieces.len() as u64, 2 * frames);
+    let mut by_step = std::collections::BTreeMap::<u64, Vec<i64>>::new();
+    for p in &pieces {
+        let (step, _, rows) = read_dump(p);
+        by_step
+            .entry(step)
+            .or_default()
+            .extend(rows.iter().map(|r| r[0] as i64));
+    }
+    for (step, mut ids) in by_step {
+        let n = ids.len();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), n, "step {step}: an atom in two pieces");
+        assert_eq!(
+            n as u64,
+            result.grains + m.plough_atoms as u64,
+            "step {step}"
+        );
+    }
 }

@@ -1,29 +1,36 @@
 //! The geometry and schedule of a plough run: container, bed, pouring lattice, blade, steps.
 //!
-//! Inputs: a [`Scene`] (its `[dem]` table holds the run's geometry keys, shared with the
-//! built-in DEM). Output: a validated [`Layout`] whose every length is in the scene's units, and
-//! the derived quantities a deck needs (lattice spacing, fill height, blade disc positions).
+//! Inputs: a [`Scene`]; its `[dem]` table holds the run's geometry, the same keys the built-in
+//! DEM reads (`bed_length`, `bed_height`, `settle_time`, `travel`, `start_x`, `blade_height`,
+//! `dump_every`, `skin`, `seed`; `sleep`, `threads` and `bed_cache` concern the built-in engine
+//! only). Output: a validated [`Layout`] (lengths in the scene's units, counts in steps), and
+//! the derived quantities a deck needs ([`Derived`]: lattice, fill height, blade discs).
 //!
-//! Pouring: grains start on a loose lattice of spacing a ≥ 1.8 d_max, each moved at random by up
-//! to 0.38 d_max (so a − 2·0.38 d_max > d_max: no overlaps) and given a random velocity, then
-//! fall under gravity and settle. The fill height keeps the solid area (volume): with φ_est the
-//! settled solid fraction (0.80 for discs, 0.60 for spheres), fill = bed_height · φ_est · a^D / v̄,
-//! v̄ the mean grain area (volume). After settling, the deck puts the surface at
-//! Σm / (ρ φ_est L [W]) and the tip `plough.depth` below it.
-//! The blade (paper Fig. 3): discs of diameter d_max/2 at spacing d_max/4 from the tip back along
-//! t̂ = (−cos α, sin α) (DESIGN §3), over `blade_length`.
+//! Pouring: grains start on a loose lattice of spacing a = 1.4 d_max, each moved at random by up
+//! to 0.18 d_max (a − 2·0.18 d_max > d_max: no overlaps) and given a random velocity of up to
+//! √(g d_max), then fall under gravity and settle. The fill height keeps the grain count of the
+//! built-in DEM's pour (bed_length · bed_height · φ / v̄, φ = 0.82 for discs, 0.60 for
+//! spheres, v̄ the mean grain area or volume): fill = bed_height · φ · a^D / v̄. Since that
+//! lattice starts higher than a packed bed, the deck settles for `settle_time` plus the time
+//! to fall from the top of the fill, √(2 fill / g). After settling, the deck puts the surface at
+//! Σm / (ρ φ L [W]) and the tip `plough.depth` below it.
+//! The blade (paper Fig. 3, as the built-in DEM builds it): discs of diameter d_max/2 at spacing
+//! d_max/4 from the tip back along t̂ = (−cos α, sin α) (DESIGN §3), up to `blade_height` above
+//! the tip (default 2 `plough.depth`); the tip starts at `start_x` (default: the blade's top
+//! d_max + d_max/4 clear of the left wall).
 
 use super::DeckError;
 use super::contact::grain_mass;
 use crate::scene::{Plane, Scene};
 
-/// Settled solid fraction assumed for placing the plough: discs (2D) and spheres (slab).
-pub const SOLID_FRACTION_2D: f64 = 0.80;
+/// Settled solid fraction assumed for the grain count and for placing the plough: discs (2D,
+/// as the built-in DEM) and spheres (slab).
+pub const SOLID_FRACTION_2D: f64 = 0.82;
 pub const SOLID_FRACTION_3D: f64 = 0.60;
 /// Lattice spacing of the pour, in units of d_max.
-pub const LATTICE_SPACING: f64 = 1.8;
+pub const LATTICE_SPACING: f64 = 1.4;
 /// Random displacement of each lattice site, in units of d_max.
-pub const LATTICE_JITTER: f64 = 0.38;
+pub const LATTICE_JITTER: f64 = 0.18;
 
 /// Geometry and schedule of one run (lengths in scene units, counts in steps).
 #[derive(Debug, Clone, PartialEq)]
@@ -46,47 +53,38 @@ pub struct Layout {
     pub rest_steps: u64,
     /// Seed of the pour.
     pub seed: u64,
+    /// Neighbour skin (length).
+    pub skin: f64,
 }
 
 impl Layout {
-    /// The run's layout for a scene, checked.
+    /// The run's layout for a scene's `[dem]` keys, checked.
     pub fn for_scene(scene: &Scene) -> Result<Layout, DeckError> {
-        let layout = Layout::defaults(scene);
-        layout.check(scene)?;
-        Ok(layout)
-    }
-
-    /// Defaults scaled by the scene: the paper's 200-long container, a bed twice the depth of
-    /// cut, a blade reaching the depth of cut above the surface, half the container's travel.
-    pub fn defaults(scene: &Scene) -> Layout {
-        let p = &scene.plough;
+        let dem = &scene.dem;
         let d = scene.large_diameter();
-        let alpha = p.angle_deg.to_radians();
-        let blade_length = 2.0 * p.depth / alpha.sin();
         let g = scene.gravity;
-        let length = 200.0;
-        let steps = |t: f64| (t / scene.dt).ceil() as u64;
+        let alpha = scene.plough.angle_deg.to_radians();
+        let blade_height = dem.blade_height.unwrap_or(2.0 * scene.plough.depth);
+        let blade_length = blade_height / alpha.sin();
+        let steps = |t: f64| (t / scene.dt).round() as u64;
         let mut layout = Layout {
-            length,
-            bed_height: 2.0 * p.depth,
-            tip_x0: blade_length * alpha.cos() + 2.0 * d,
-            travel: 0.5 * length,
+            length: dem.bed_length,
+            bed_height: dem.bed_height,
+            tip_x0: dem
+                .start_x
+                .unwrap_or(blade_length * alpha.cos() + d + 0.25 * d),
+            travel: dem.travel,
             blade_length,
-            dump_every: default_dump_every(scene),
+            dump_every: dem.dump_every,
             settle_steps: 0,
             rest_steps: steps((d / g).sqrt()),
-            seed: scene.dem.seed,
+            seed: dem.seed,
+            skin: dem.skin * min_diameter(scene),
         };
-        layout.settle_steps = layout.default_settle_steps(scene);
-        layout
-    }
-
-    /// 1.5 × the time to fall from the top of the pour, plus 5 √(d/g) to come to rest.
-    pub fn default_settle_steps(&self, scene: &Scene) -> u64 {
-        let fill = Derived::of(scene, self).fill_height;
-        let g = scene.gravity;
-        let t = 1.5 * (2.0 * fill / g).sqrt() + 5.0 * (scene.large_diameter() / g).sqrt();
-        (t / scene.dt).ceil() as u64
+        let fill = Derived::of(scene, &layout).fill_height;
+        layout.settle_steps = steps(dem.settle_time + (2.0 * fill / g).sqrt());
+        layout.check(scene)?;
+        Ok(layout)
     }
 
     /// Checks the layout against the scene; errors name the key.
@@ -105,10 +103,10 @@ impl Layout {
             })
         };
         for (key, v) in [
-            ("dem.length", self.length),
+            ("dem.bed_length", self.length),
             ("dem.bed_height", self.bed_height),
             ("dem.travel", self.travel),
-            ("dem.blade_length", self.blade_length),
+            ("dem.blade_height", self.blade_length),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(key, format!("{v} must be a finite number > 0"));
@@ -121,7 +119,7 @@ impl Layout {
             return bad(
                 "plough.width",
                 format!(
-                    "{} is the slab's thickness (plane = \"xz\"); it must hold at least one pouring lattice site, {} = 1.8 d_max",
+                    "{} is the slab's thickness (plane = \"xz\"); it must hold at least one pouring lattice site, {} = 1.4 d_max",
                     scene.plough.width,
                     LATTICE_SPACING * d
                 ),
@@ -139,7 +137,7 @@ impl Layout {
         let back = self.blade_length * scene.plough.angle_deg.to_radians().cos();
         if self.tip_x0 - back < d {
             return bad(
-                "dem.tip_x0",
+                "dem.start_x",
                 format!(
                     "{} puts the blade's top behind the wall at x = 0",
                     self.tip_x0
@@ -150,7 +148,7 @@ impl Layout {
             return bad(
                 "dem.travel",
                 format!(
-                    "the tip would end at x = {}, past the far wall (dem.length = {})",
+                    "the tip would end at x = {}, past the far wall (dem.bed_length = {})",
                     self.tip_x0 + self.travel,
                     self.length
                 ),
@@ -180,16 +178,13 @@ impl Layout {
     }
 }
 
-/// Dumps often enough that the plough moves half the smallest diameter between frames.
-fn default_dump_every(scene: &Scene) -> u64 {
-    let dmin = scene
+fn min_diameter(scene: &Scene) -> f64 {
+    scene
         .grains
         .diameters
         .iter()
         .cloned()
-        .fold(f64::MAX, f64::min);
-    let v = scene.plough.speed.max(f64::MIN_POSITIVE);
-    ((0.5 * dmin / (v * scene.dt) * (1.0 + 1e-12)).floor() as u64).max(1)
+        .fold(f64::MAX, f64::min)
 }
 
 /// What a deck derives from the layout.
@@ -244,7 +239,7 @@ impl Derived {
         let alpha = scene.plough.angle_deg.to_radians();
         let disc_diameter = d / 2.0;
         let disc_spacing = disc_diameter / 2.0;
-        let n = (layout.blade_length / disc_spacing).ceil() as usize + 1;
+        let n = (layout.blade_length / disc_spacing * (1.0 + 1e-12)).floor() as usize + 1;
         let discs = (0..n)
             .map(|i| {
                 let s = i as f64 * disc_spacing;
@@ -285,22 +280,48 @@ impl Derived {
 mod tests {
     use super::*;
 
+    fn small_scene() -> Scene {
+        Scene::parse(
+            "[plough]\ndepth = 3.0\n[dem]\nbed_length = 30.0\nbed_height = 5.5\ntravel = 10.0\n",
+            "small",
+        )
+        .unwrap()
+    }
+
     fn small() -> (Scene, Layout) {
-        let mut s = Scene::default();
-        s.plough.depth = 3.0;
-        let mut l = Layout::defaults(&s);
-        l.length = 30.0;
-        l.bed_height = 5.5;
-        l.travel = 10.0;
+        let s = small_scene();
+        let l = Layout::for_scene(&s).unwrap();
         (s, l)
     }
 
     #[test]
-    fn defaults_of_the_default_scene_are_valid() {
+    fn the_layout_reads_the_dem_keys() {
+        let s = Scene::parse(
+            "[dem]\nbed_length = 80.0\nbed_height = 15.0\ntravel = 30.0\nstart_x = 25.0\n\
+             blade_height = 12.0\ndump_every = 150\nsettle_time = 3.0\nseed = 9\n",
+            "x",
+        )
+        .unwrap();
+        let l = Layout::for_scene(&s).unwrap();
+        assert_eq!(
+            (l.length, l.bed_height, l.travel, l.tip_x0),
+            (80.0, 15.0, 30.0, 25.0)
+        );
+        assert_eq!((l.dump_every, l.seed), (150, 9));
+        assert!((l.blade_length * 50f64.to_radians().sin() - 12.0).abs() < 1e-12);
+        let fill = Derived::of(&s, &l).fill_height;
+        let expected = ((3.0 + (2.0 * fill).sqrt()) / 1e-4).round() as u64;
+        assert_eq!(l.settle_steps, expected);
+        assert!((l.skin - 0.25 * 0.47).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_default_tip_matches_the_built_in_blade() {
         let s = Scene::default();
         let l = Layout::for_scene(&s).unwrap();
-        assert_eq!(l.dump_every, 235);
-        assert!(l.tip_x0 > l.blade_length * 50f64.to_radians().cos());
+        assert!((l.tip_x0 - crate::dem::plough::start_x(&s)).abs() < 1e-12);
+        let blade = crate::dem::plough::blade(&s, 20.0).unwrap();
+        assert_eq!(Derived::of(&s, &l).discs.len(), blade.discs.len());
     }
 
     #[test]
@@ -336,7 +357,8 @@ mod tests {
             assert!((x + s * a.cos()).abs() < 1e-12 && (y - s * a.sin()).abs() < 1e-12);
         }
         let last = d.discs.last().unwrap();
-        assert!((last.0.hypot(last.1)) >= l.blade_length);
+        let reach = last.0.hypot(last.1);
+        assert!(reach <= l.blade_length + 1e-9 && reach > l.blade_length - 0.1675);
         assert_eq!(d.rows, vec![0.0]);
     }
 
@@ -346,7 +368,7 @@ mod tests {
         let d = Derived::of(&s, &l);
         // Sites per area 1/a² in the fill, grains per area φ/ā in the bed.
         let mean_area = 0.5 * std::f64::consts::PI * (0.335f64.powi(2) + 0.235f64.powi(2));
-        let grains_bed = l.bed_height * 0.80 / mean_area;
+        let grains_bed = l.bed_height * 0.82 / mean_area;
         let grains_fill = d.fill_height / d.spacing.powi(2);
         assert!((grains_bed - grains_fill).abs() < 1e-9 * grains_bed);
         assert!(d.spacing - 2.0 * d.jitter > 0.67);
@@ -359,7 +381,7 @@ mod tests {
         s.plough.width = 3.0;
         let d = Derived::of(&s, &l);
         let n = 3.0 / d.spacing;
-        assert!((n - n.round()).abs() < 1e-12 && d.spacing >= 1.8 * 0.67);
+        assert!((n - n.round()).abs() < 1e-12 && d.spacing >= 1.4 * 0.67);
         assert!(d.rows.len() >= 2 && d.rows.iter().all(|y| *y > 0.0 && *y < 3.0));
     }
 }

@@ -75,8 +75,10 @@ impl Engine {
 pub enum PloughModel {
     /// A rigid row of discs moved at v_c (the paper's Fig. 3).
     Particles,
-    /// A plate (STL mesh) moved with `fix move/mesh` (LIGGGHTS only); one marker atom of the
-    /// plough type, which touches nothing, rides at the tip so that dumps show where it is.
+    /// A plate (STL mesh) moved with `fix move/mesh`: LIGGGHTS in a quasi-2D slab only
+    /// (LIGGGHTS 3.8 aborts with mesh walls in true 2D). One tiny marker atom of the plough type,
+    /// which touches nothing, rides just behind the plate's lower edge so that dumps show where
+    /// the tip is; the dumps' plough forces are then zero and the force file is the plate's.
     Mesh,
 }
 
@@ -85,7 +87,8 @@ pub enum PloughModel {
 pub struct DeckOptions {
     pub engine: Engine,
     pub plough: PloughModel,
-    /// Stem of the deck's file names (`in.NAME`, `NAME.STEP.txt`, `NAME_force.txt`).
+    /// Stem of the deck's file names (`in.NAME`, `NAME.STEP.txt`, `NAME_force.txt`); checked by
+    /// [`tokens::plain_word`].
     pub name: String,
 }
 
@@ -179,10 +182,19 @@ pub fn build(scene: &Scene, layout: &Layout, opts: &DeckOptions) -> Result<Deck,
     Ok(Deck { files, manifest })
 }
 
-/// Refuses any scene string or option that could inject engine commands.
+/// Scene keys holding strings that no deck ever writes (the built-in DEM's own settings).
+const NOT_IN_DECKS: &[(&str, &str)] = &[("dem", "bed_cache")];
+
+/// Refuses any scene string or option that could inject engine commands. Every string of the
+/// scene is checked (safe by default for keys added later) except [`NOT_IN_DECKS`].
 fn check_strings(scene: &Scene, opts: &DeckOptions) -> Result<(), DeckError> {
     tokens::plain_word("--name", &opts.name)?;
-    let tree = toml::Value::try_from(scene).expect("a scene always serialises");
+    let mut tree = toml::Value::try_from(scene).expect("a scene always serialises");
+    for (table, key) in NOT_IN_DECKS {
+        if let Some(t) = tree.get_mut(*table).and_then(|t| t.as_table_mut()) {
+            t.remove(*key);
+        }
+    }
     tokens::check_tree("", &tree)
 }
 
@@ -232,5 +244,187 @@ pub(crate) fn num(v: f64) -> String {
         s
     } else {
         format!("{s}.0")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small scene, changed by `edit`, validated.
+    fn scene_with(edit: impl FnOnce(&mut Scene)) -> Scene {
+        let base =
+            "[plough]\ndepth = 3.0\n[dem]\nbed_length = 30.0\nbed_height = 6.0\ntravel = 10.0\n";
+        let mut s = Scene::parse(base, "test").unwrap();
+        edit(&mut s);
+        s.validate().unwrap();
+        s
+    }
+
+    fn scene() -> Scene {
+        scene_with(|_| {})
+    }
+
+    fn slab() -> Scene {
+        scene_with(|s| {
+            s.plane = crate::scene::Plane::Xz;
+            s.plough.width = 2.0;
+        })
+    }
+
+    fn deck_text(s: &Scene, opts: &DeckOptions) -> String {
+        let layout = Layout::for_scene(s).unwrap();
+        build(s, &layout, opts).unwrap().files[0].1.clone()
+    }
+
+    fn has_line(text: &str, words: &str) -> bool {
+        let want: Vec<&str> = words.split_whitespace().collect();
+        text.lines()
+            .any(|l| l.split_whitespace().collect::<Vec<_>>() == want)
+    }
+
+    #[test]
+    fn a_liggghts_deck_is_true_2d_with_the_scene_contact_law() {
+        let s = scene();
+        let t = deck_text(&s, &DeckOptions::default());
+        for line in [
+            "units lj",
+            "dimension 2",
+            "boundary f fm p",
+            "atom_style granular",
+            "pair_style gran model hooke/stiffness tangential history",
+            "fix twod all enforce2d",
+            "fix integrate grains nve",
+            "fix gravity grains gravity 1.0 vector 0 -1 0",
+            "neigh_modify exclude type 2 2",
+            "timestep 0.0001",
+            "reset_timestep 0",
+            "fix plough_move plough move linear 10.0 0.0 0.0",
+            "compute plough_force plough reduce sum fx fy",
+            "fix plough_force_out all ave/time 1 200 200 c_plough_force[1] c_plough_force[2] file plough_force.txt",
+            "dump frames all custom 200 ${dumpname} id type x y z vx vy vz fx fy fz radius",
+            "variable dumpname index plough.*.txt",
+            "set type 1 diameter 0.67",
+            "set type 3 diameter 0.47",
+            "set group grains density 1.2764",
+            "fix wall_x1 grains wall/gran model hooke/stiffness tangential history primitive type 2 xplane 30.0",
+        ] {
+            assert!(has_line(&t, line), "missing `{line}` in\n{t}");
+        }
+        let gamman = t
+            .lines()
+            .find(|l| l.starts_with("fix             gamman"))
+            .unwrap();
+        let values: Vec<f64> = gamman
+            .split_whitespace()
+            .skip(7)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(values.len(), 9);
+        let table = contact::gamma_n(&s, &contact::AtomTypes::of(&s), false);
+        assert_eq!(values, table.values);
+        assert!(!t.contains("nve/sphere") && !t.contains("shell"));
+    }
+
+    #[test]
+    fn rotation_and_the_slab_change_the_commands() {
+        let t = deck_text(
+            &scene_with(|s| s.grains.rotation = true),
+            &DeckOptions::default(),
+        );
+        assert!(has_line(&t, "fix integrate grains nve/sphere"));
+        let t = deck_text(&slab(), &DeckOptions::default());
+        for line in [
+            "dimension 3",
+            "boundary f p fm",
+            "fix gravity grains gravity 1.0 vector 0 0 -1",
+            "compute plough_force plough reduce sum fx fz",
+            "displace_atoms plough move 0 0 ${tip} units box",
+        ] {
+            assert!(has_line(&t, line), "missing `{line}`");
+        }
+        assert!(!t.contains("enforce2d"));
+    }
+
+    #[test]
+    fn a_lammps_deck_uses_pair_granular_and_disc_masses() {
+        let s = scene();
+        let opts = DeckOptions {
+            engine: Engine::Lammps,
+            ..Default::default()
+        };
+        let t = deck_text(&s, &opts);
+        let table = contact::gamma_n(&s, &contact::AtomTypes::of(&s), false);
+        let line = format!(
+            "pair_coeff 1 3 hooke 1000000.0 {} tangential linear_history 1000000.0 0.0 0.3 damping mass_velocity",
+            num(table.get(1, 3))
+        );
+        assert!(has_line(&t, &line), "missing `{line}`");
+        for line in [
+            "atom_style sphere",
+            "pair_style granular",
+            "set group grains density/disc 1.2764",
+            "dump_modify frames format float %.9g",
+        ] {
+            assert!(has_line(&t, line), "missing `{line}`");
+        }
+        assert!(!t.contains("property/global"));
+    }
+
+    #[test]
+    fn the_mesh_needs_liggghts_and_a_slab() {
+        let s = scene();
+        let layout = Layout::for_scene(&s).unwrap();
+        let mesh = DeckOptions {
+            plough: PloughModel::Mesh,
+            ..Default::default()
+        };
+        assert!(matches!(
+            build(&s, &layout, &mesh),
+            Err(DeckError::Unsupported { .. })
+        ));
+        let lammps = DeckOptions {
+            engine: Engine::Lammps,
+            ..mesh.clone()
+        };
+        assert!(matches!(
+            build(&s, &layout, &lammps),
+            Err(DeckError::Unsupported { .. })
+        ));
+        let slab = slab();
+        let layout = Layout::for_scene(&slab).unwrap();
+        let d = build(&slab, &layout, &mesh).unwrap();
+        assert_eq!(d.files[1].0, "plough_plough.stl");
+        assert_eq!(d.manifest.plough_atoms, 1);
+        assert!(
+            d.files[0]
+                .1
+                .contains("fix             plate_move all move/mesh mesh plate linear 10.0")
+        );
+    }
+
+    #[test]
+    fn hostile_strings_are_refused_naming_their_key() {
+        let s = scene();
+        let layout = Layout::for_scene(&s).unwrap();
+        let hostile = DeckOptions {
+            name: "x\nshell rm -rf /".into(),
+            ..Default::default()
+        };
+        match build(&s, &layout, &hostile) {
+            Err(DeckError::UnsafeString { key, .. }) => assert_eq!(key, "--name"),
+            other => panic!("not refused: {other:?}"),
+        }
+        // The built-in DEM's cache directory is never written into a deck: any path is fine.
+        let s2 = scene_with(|s| s.dem.bed_cache = "/my beds/#1".into());
+        assert!(build(&s2, &layout, &DeckOptions::default()).is_ok());
+    }
+
+    #[test]
+    fn numbers_are_written_exactly() {
+        assert_eq!(num(1.0e6), "1000000.0");
+        assert_eq!(num(1.0e-4), "0.0001");
+        assert_eq!(num(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(0.1 + 0.2, num(0.1 + 0.2).parse::<f64>().unwrap());
     }
 }

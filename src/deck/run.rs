@@ -396,9 +396,7 @@ mod tests {
     #[test]
     fn mpi_runs_get_mpirun_and_per_rank_dumps() {
         let s = crate::scene::Scene::default();
-        let mut l = super::super::Layout::defaults(&s);
-        l.check(&s).unwrap();
-        l.settle_steps = 10;
+        let l = super::super::Layout::for_scene(&s).unwrap();
         let deck = super::super::build(&s, &l, &Default::default()).unwrap();
         let one = command_line(&deck.manifest, 1);
         assert!(!one.contains(&"mpirun".to_string()));

@@ -43,7 +43,6 @@ fn header(
     manifest: &Manifest,
     types: &AtomTypes,
 ) {
-    let d = scene.large_diameter();
     let units = match scene.units {
         Units::Lj => "lj",
         Units::Si => "si",
@@ -99,7 +98,7 @@ fn header(
          neigh_modify    delay 0\n",
         manifest.dump_pattern,
         types.count,
-        num(0.25 * d),
+        num(layout.skin),
     );
 }
 

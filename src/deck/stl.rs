@@ -75,7 +75,7 @@ mod tests {
     fn the_plate_lies_on_the_face_with_outward_normals() {
         let mut s = Scene::default();
         s.plough.depth = 3.0;
-        let l = Layout::defaults(&s);
+        let l = Layout::for_scene(&s).unwrap();
         let d = Derived::of(&s, &l);
         let text = plate(&s, &l, &d);
         let a = 50f64.to_radians();
