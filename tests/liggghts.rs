@@ -293,3 +293,45 @@ fn two_mpi_ranks_write_per_rank_dumps_of_every_atom() {
         );
     }
 }
+
+/// The worked examples in liggghts_inputs/ are what `espm-post deck` writes today
+/// (`ESPM_BLESS=1 cargo test --test liggghts worked` rewrites them).
+#[test]
+fn worked_examples_match_the_generator() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let demo = root.join("src/dem/demo_scene.toml");
+    let slab = root.join("liggghts_inputs/slab_scene.toml");
+    let lammps = DeckOptions {
+        engine: Engine::Lammps,
+        ..Default::default()
+    };
+    let mesh = DeckOptions {
+        plough: PloughModel::Mesh,
+        ..Default::default()
+    };
+    for (scene_path, dir, opts) in [
+        (&demo, "example", DeckOptions::default()),
+        (&demo, "example_lammps", lammps),
+        (&slab, "example_slab_mesh", mesh),
+    ] {
+        let scene = Scene::load(scene_path).unwrap();
+        let layout = Layout::for_scene(&scene).unwrap();
+        let built = deck::build(&scene, &layout, &opts).unwrap();
+        let out = root.join("liggghts_inputs").join(dir);
+        if std::env::var_os("ESPM_BLESS").is_some() {
+            deck::write(&out, &scene, &built).unwrap();
+        }
+        let fresh = tempfile::tempdir().unwrap();
+        deck::write(fresh.path(), &scene, &built).unwrap();
+        for entry in std::fs::read_dir(fresh.path()).unwrap() {
+            let name = entry.unwrap().file_name();
+            let want = std::fs::read_to_string(fresh.path().join(&name)).unwrap();
+            let have = std::fs::read_to_string(out.join(&name)).unwrap_or_default();
+            assert!(
+                want == have,
+                "liggghts_inputs/{dir}/{} is stale: rerun with ESPM_BLESS=1",
+                name.to_string_lossy()
+            );
+        }
+    }
+}

@@ -32,7 +32,7 @@ use std::path::{Path, PathBuf};
 /// An error while writing a deck.
 #[derive(Debug, thiserror::Error)]
 pub enum DeckError {
-    #[error("key `{key}`: refused {value:?} for an engine deck: it {reason}")]
+    #[error("key `{key}`: refused \"{value}\" for an engine deck: it {reason}")]
     UnsafeString {
         key: String,
         value: String,

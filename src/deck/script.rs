@@ -348,7 +348,6 @@ fn place_plough(
 ) {
     let p = &scene.plough;
     let g = &scene.grains;
-    let (vert, _) = axes(derived);
     let area = if derived.slab {
         format!("{}*{}", num(layout.length), num(p.width))
     } else {
@@ -371,8 +370,15 @@ fn place_plough(
         num(derived.solid_fraction),
         num(p.depth),
     );
-    for (dx, dv) in &derived.discs {
-        for y in &derived.rows {
+    // The mesh model keeps only a marker at the tip; the plate does the ploughing.
+    let mesh = manifest.plough_model == PloughModel::Mesh;
+    let (discs, rows) = if mesh {
+        (&derived.discs[..1], &derived.rows[..1])
+    } else {
+        (&derived.discs[..], &derived.rows[..])
+    };
+    for (dx, dv) in discs {
+        for y in rows {
             let x = num(layout.tip_x0 + dx);
             let pos = if derived.slab {
                 format!("{x} {} {}", num(*y), num(*dv))
@@ -408,7 +414,7 @@ fn place_plough(
         pt = types.plough,
     );
     clear_under_blade(out, scene, layout, derived);
-    if manifest.plough_model == PloughModel::Mesh {
+    if mesh {
         let stl = manifest
             .mesh_file
             .as_deref()
@@ -418,7 +424,6 @@ fn place_plough(
             .iter()
             .map(|t| format!("neigh_modify    exclude type {} {t}\n", types.plough))
             .collect();
-        let eps = num(0.5 * derived.disc_spacing);
         let a = scene.plough.angle_deg.to_radians();
         let mark = MARKER_SIZE * scene.large_diameter();
         let (mark_d, mark_off) = (num(mark), num(2.0 * mark));
@@ -428,21 +433,9 @@ fn place_plough(
         } else {
             format!("{} {} 0", num(mx), num(mv))
         };
-        let other_rows = if derived.slab {
-            format!(
-                " || y>{}",
-                num(derived.rows[0] + 0.5 * derived.disc_spacing)
-            )
-        } else {
-            String::new()
-        };
         let _ = writeln!(
             out,
-            "# Mesh model: the discs only cleared the grains; one marker atom stays at the tip,\n\
-             # touching nothing, and the plate {stl} does the ploughing.\n\
-             variable        blade atom \"type=={pt} && ({vert}>v_tip+{eps}{other_rows})\"\n\
-             group           blade variable blade\n\
-             delete_atoms    group blade\n\
+            "# Mesh model: one marker atom at the tip, touching nothing; the plate {stl} ploughs.\n\
              # The marker, of diameter {mark_d}, sits {mark_off} behind the plate's lower edge (on the\n\
              # plate itself its contact normal is undefined: NaN forces).\n\
              set             group plough diameter {mark_d}\n\
