@@ -335,3 +335,69 @@ fn worked_examples_match_the_generator() {
         }
     }
 }
+
+/// The deck's contact law gives the scene's restitution in the real engine: a head-on collision
+/// of two grains (no gravity, no walls), the deck's own commands up to the pour. At dt = 1e-5
+/// e is within 1.5% of e_n (time-stepping bias: +7% at the default dt = 1e-4, both engines
+/// alike).
+#[test]
+fn a_head_on_collision_rebounds_with_the_scene_restitution() {
+    for engine in [Engine::Liggghts, Engine::Lammps] {
+        if !engine_or_skip(
+            engine,
+            "a_head_on_collision_rebounds_with_the_scene_restitution",
+        ) {
+            continue;
+        }
+        let (mut scene, _) = small_scene();
+        scene.dt = 1.0e-5;
+        scene.dem.dump_every = 100;
+        let layout = Layout::for_scene(&scene).unwrap();
+        let opts = DeckOptions {
+            engine,
+            ..Default::default()
+        };
+        let built = deck::build(&scene, &layout, &opts).unwrap();
+        let text = &built.files[0].1;
+        let preamble = &text[..text.find("# Pour").unwrap()];
+        let density = match engine {
+            Engine::Liggghts => "density",
+            Engine::Lammps => "density/disc",
+        };
+        let deck_text = format!(
+            "{preamble}\
+             create_atoms 1 single 5.0 5.0 0.0 units box\n\
+             create_atoms 3 single 5.6 5.0 0.0 units box\n\
+             set type 1 diameter 0.67\nset type 3 diameter 0.47\n\
+             set group all {density} 1.2764\n\
+             group a id 1\ngroup b id 2\n\
+             velocity a set 1.0 0.0 NULL\nvelocity b set -1.0 0.0 NULL\n\
+             fix integrate all nve\nfix twod all enforce2d\n\
+             variable va equal vx[1]\nvariable vb equal vx[2]\n\
+             run 20000\nprint \"RESULT ${{va}} ${{vb}}\"\n"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("in.collide"), deck_text).unwrap();
+        let out = std::process::Command::new(engine.binary())
+            .args(["-in", "in.collide", "-log", "none"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("RESULT"))
+            .unwrap_or_else(|| panic!("{engine:?} printed no result:\n{stdout}"));
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .skip(1)
+            .map(|w| w.parse().unwrap())
+            .collect();
+        let e = (v[1] - v[0]) / 2.0;
+        eprintln!("{engine:?}: e = {e} (scene e_n = 0.5, dt = 1e-5)");
+        assert!((e - 0.5).abs() < 0.0075, "{engine:?}: e = {e}");
+        // Momentum is conserved (m_1 v_1 + m_3 v_3 as before: (m_1 - m_3) × 1).
+        let (m1, m3) = (0.67f64.powi(2), 0.47f64.powi(2));
+        assert!((m1 * v[0] + m3 * v[1] - (m1 - m3)).abs() < 1e-9);
+    }
+}
