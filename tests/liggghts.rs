@@ -401,3 +401,34 @@ fn a_head_on_collision_rebounds_with_the_scene_restitution() {
         assert!((m1 * v[0] + m3 * v[1] - (m1 - m3)).abs() < 1e-9);
     }
 }
+
+#[test]
+fn an_engine_error_is_reported_with_its_message() {
+    if !engine_or_skip(
+        Engine::Liggghts,
+        "an_engine_error_is_reported_with_its_message",
+    ) {
+        return;
+    }
+    let (scene, layout) = small_scene();
+    let built = deck::build(&scene, &layout, &DeckOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    deck::write(dir.path(), &scene, &built).unwrap();
+    let input = dir.path().join(&built.manifest.input);
+    let text = std::fs::read_to_string(&input).unwrap();
+    std::fs::write(&input, text.replace("units           lj", "units_typo lj")).unwrap();
+    match run::run_engine(dir.path(), Engine::Liggghts, 1) {
+        Err(e @ run::RunError::Failed { .. }) => {
+            let message = e.to_string();
+            assert!(
+                message.contains("ERROR") && message.contains("units_typo"),
+                "{message}"
+            );
+        }
+        other => panic!("expected a failure, got {other:?}"),
+    }
+    match run::run_engine(dir.path(), Engine::Lammps, 1) {
+        Err(run::RunError::WrongEngine { .. }) => {}
+        other => panic!("expected the engine mismatch, got {other:?}"),
+    }
+}

@@ -71,7 +71,7 @@ impl EngineRun {
     /// `grains N, steps S, wall T s, P particle-steps/s` (the built-in engine's summary line).
     pub fn summary(&self) -> String {
         format!(
-            "grains {}, steps {}, wall {:.1} s, {:.3e} particle-steps/s",
+            "grains {}, steps {}, wall {:.2} s, {:.3e} particle-steps/s",
             self.grains, self.steps, self.wall_seconds, self.particle_steps_per_second
         )
     }
@@ -362,7 +362,7 @@ mod tests {
         assert!((run.particle_steps_per_second - work / wall).abs() < 1e-6);
         assert!(
             run.summary()
-                .starts_with("grains 517, steps 170000, wall 8.3 s, ")
+                .starts_with("grains 517, steps 170000, wall 8.30 s, ")
         );
         let mpi = fixture_log("plough_mpi2");
         assert_eq!(mpi.loops.last().unwrap().procs, 2);
