@@ -2,9 +2,14 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod compare;
+pub mod correct;
 pub mod deck;
+pub mod demo;
+pub mod field;
 pub mod pipeline;
 pub mod simulate;
+pub mod spline;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -20,6 +25,16 @@ pub struct Cli {
 pub enum Command {
     /// Write a LIGGGHTS/LAMMPS input deck for a scene.
     Deck(deck::Args),
+    /// The kinetics on a velocity field given on the grid (PIV, another code), skipping dumps.
+    Field(field::Args),
+    /// The built-in default scene through the built-in DEM and the ESPM pipeline.
+    Demo(demo::Args),
+    /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
+    Correct(correct::Args),
+    /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
+    Spline(spline::Args),
+    /// e_rel (eq. 4.5) between the fields of runs on one grid.
+    Compare(compare::Args),
     /// Runs a plough scene with the built-in 2D DEM into a dump directory.
     Simulate(simulate::Args),
 }
@@ -29,6 +44,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
         Some(Command::Deck(args)) => deck::run(args),
+        Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Demo(a)) => demo::run(a),
+        Some(Command::Field(a)) => field::run(a),
+        Some(Command::Spline(args)) => spline::run(args),
+        Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
     }
 }

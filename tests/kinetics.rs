@@ -1,0 +1,914 @@
+//! The kinetics stages (paper §5; DESIGN §4.5–4.9) on analytic fields: the hydrostatic bed,
+//! manufactured solutions with their order of convergence, the extremes users reach, and the
+//! sign of the force on a plough that pushes grains.
+
+use espm::grid::Grid;
+use espm::kinematics::Kinematics;
+use espm::kinetics::rheology::k_of_phi;
+use espm::kinetics::surface::SolidFraction;
+use espm::kinetics::{Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve};
+use espm::scene::Scene;
+
+/// Velocity, velocity gradient L_ij = ∂V_i/∂X_j and acceleration at a point.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    v: [f64; 2],
+    l: [[f64; 2]; 2],
+    a: [f64; 2],
+}
+
+/// A grid from the face line at Y = `top` to X = `x_max`, rows Y = 0 … `top`.
+fn grid(h: f64, alpha: f64, top: f64, x_max: f64) -> Grid {
+    let x_min = Face::new(alpha).x_p(top);
+    Grid {
+        h,
+        i0: (x_min / h).floor() as i64,
+        j0: 0,
+        nx: ((x_max - (x_min / h).floor() * h) / h).round() as usize + 1,
+        ny: (top / h).round() as usize + 1,
+    }
+}
+
+/// The kinematics of an analytic flow; nodes behind the face are invalid (NaN).
+fn kinematics(g: Grid, alpha: f64, flow: impl Fn(f64, f64) -> Point) -> Kinematics {
+    let face = Face::new(alpha);
+    let n = g.len();
+    let nan = vec![f64::NAN; n];
+    let mut k = Kinematics {
+        grid: g,
+        t: 0.0,
+        valid: vec![false; n],
+        vx: nan.clone(),
+        vy: nan.clone(),
+        lxx: nan.clone(),
+        lxy: nan.clone(),
+        lyx: nan.clone(),
+        lyy: nan.clone(),
+        dxx: nan.clone(),
+        dxy: nan.clone(),
+        dyy: nan.clone(),
+        dnorm: nan.clone(),
+        dilatation: nan.clone(),
+        spin: nan.clone(),
+        dnn: nan.clone(),
+        dtt: nan.clone(),
+        dnt: nan.clone(),
+        ax: nan.clone(),
+        ay: nan,
+    };
+    for i in 0..n {
+        let (ix, iy) = g.coords(i);
+        let (x, y) = (g.x(ix), g.y(iy));
+        if !face.ahead(x, y, g.h) {
+            continue;
+        }
+        let p = flow(x, y);
+        if !(p.v.iter().chain(p.l.iter().flatten()).chain(&p.a)).all(|v| v.is_finite()) {
+            continue;
+        }
+        let (dxx, dyy) = (p.l[0][0], p.l[1][1]);
+        let dxy = 0.5 * (p.l[0][1] + p.l[1][0]);
+        let [ns, nc] = face.normal();
+        k.valid[i] = true;
+        [k.vx[i], k.vy[i]] = p.v;
+        [k.lxx[i], k.lxy[i], k.lyx[i], k.lyy[i]] = [p.l[0][0], p.l[0][1], p.l[1][0], p.l[1][1]];
+        [k.dxx[i], k.dxy[i], k.dyy[i]] = [dxx, dxy, dyy];
+        k.dnorm[i] = (dxx * dxx + 2.0 * dxy * dxy + dyy * dyy).sqrt();
+        k.dilatation[i] = dxx + dyy;
+        k.spin[i] = 0.5 * (p.l[0][1] - p.l[1][0]);
+        k.dnn[i] = ns * ns * dxx + 2.0 * ns * nc * dxy + nc * nc * dyy;
+        k.dtt[i] = nc * nc * dxx - 2.0 * ns * nc * dxy + ns * ns * dyy;
+        k.dnt[i] = ns * nc * (dyy - dxx) + (ns * ns - nc * nc) * dxy;
+        [k.ax[i], k.ay[i]] = p.a;
+    }
+    k
+}
+
+fn scene(alpha: f64, phi: f64, beta: f64, rho: Option<f64>) -> Scene {
+    let mut s = Scene::default();
+    s.plough.angle_deg = alpha;
+    s.espm.phi_deg = phi;
+    s.espm.beta = beta;
+    s.espm.density = rho;
+    s.plough.width = 2.5;
+    s
+}
+
+fn run_flat(kin: &Kinematics, s: &Scene, height: f64) -> Result<KineticsResult, KineticsError> {
+    solve(&KineticsInput {
+        kin,
+        surface: SurfaceInput::Flat { height },
+        scene: s,
+        blade_top: Some(height),
+        density_override: None,
+    })
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+/// The lithostatic force per unit width on a face of depth H: ρgH²/(2 sin α)·(−n̂).
+fn lithostatic_force(rho: f64, g: f64, depth: f64, alpha: f64) -> [f64; 2] {
+    let face = Face::new(alpha);
+    let m = rho * g * depth * depth / (2.0 * face.sin);
+    [-m * face.sin, -m * face.cos]
+}
+
+fn assert_force(res: &KineticsResult, expected: [f64; 2], tol: f64) {
+    let f = &res.force.per_width;
+    assert!(
+        rel(f.fx, expected[0]) < tol,
+        "fx {} vs {}",
+        f.fx,
+        expected[0]
+    );
+    assert!(
+        rel(f.fy, expected[1]) < tol,
+        "fy {} vs {}",
+        f.fy,
+        expected[1]
+    );
+}
+
+fn translation(vc: f64) -> impl Fn(f64, f64) -> Point {
+    move |_, _| Point {
+        v: [-vc, 0.0],
+        l: [[0.0; 2]; 2],
+        a: [0.0; 2],
+    }
+}
+
+#[test]
+fn hydrostatic_rigid_translation_gives_the_lithostatic_force() {
+    for alpha in [50.0, 90.0, 30.0] {
+        let g = grid(0.5, alpha, 10.0, 20.0);
+        let kin = kinematics(g, alpha, translation(10.0));
+        let s = scene(alpha, 25.0, 0.05, Some(1.3));
+        let res = run_flat(&kin, &s, 10.0).unwrap();
+        assert_force(&res, lithostatic_force(1.3, 1.0, 10.0, alpha), 1e-6);
+        let f = &res.force.per_width;
+        let face = Face::new(alpha);
+        assert!(rel(f.f_n, -1.3 * 100.0 / (2.0 * face.sin)) < 1e-6);
+        assert!(
+            f.f_t.abs() < 1e-9,
+            "no shear on a hydrostatic face: {}",
+            f.f_t
+        );
+        assert!(rel(res.force.total.fx, 2.5 * f.fx) < 1e-12);
+        assert!(res.warnings.iter().any(|w| w.contains("no flow")));
+        assert!(res.flowing.iter().all(|&f| !f));
+    }
+}
+
+#[test]
+fn hydrostatic_simple_shear_at_zero_friction_gives_the_lithostatic_force() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 20.0);
+    let kin = kinematics(g, alpha, |_, y| Point {
+        v: [-10.0 + 0.8 * y, 0.0],
+        l: [[0.0, 0.8], [0.0, 0.0]],
+        a: [0.0; 2],
+    });
+    let s = scene(alpha, 0.0, 0.05, Some(1.3));
+    let res = run_flat(&kin, &s, 10.0).unwrap();
+    // The corner node at the top of the face has no neighbour along Y: the one warning.
+    assert!(
+        res.warnings
+            .iter()
+            .all(|w| w.contains("no neighbour along an axis")),
+        "{:?}",
+        res.warnings
+    );
+    assert!(res.integrated.iter().filter(|&&i| i).count() > 100);
+    assert_force(&res, lithostatic_force(1.3, 1.0, 10.0, alpha), 1e-6);
+}
+
+/// Solid fraction `phi` averaged over each cell of a bed filling Y ∈ [ylow, surface(X)].
+fn bed(g: &Grid, phi: f64, ylow: f64, surface: impl Fn(f64) -> f64) -> (Vec<f64>, Vec<u64>) {
+    let mut sf = vec![0.0; g.len()];
+    let mut count = vec![0; g.len()];
+    for k in 0..g.len() {
+        let (ix, iy) = g.coords(k);
+        let (y0, y1) = (g.y(iy) - g.h / 2.0, g.y(iy) + g.h / 2.0);
+        let overlap = (y1.min(surface(g.x(ix))) - y0.max(ylow)).clamp(0.0, g.h);
+        sf[k] = phi * overlap / g.h;
+        count[k] = (overlap > 0.0) as u64 * 20;
+    }
+    (sf, count)
+}
+
+/// A grid from the face line at Y = `top` to `x_max`, rows from `y_min` to `top`.
+fn tall_grid(h: f64, alpha: f64, y_min: f64, top: f64, x_max: f64) -> Grid {
+    let mut g = grid(h, alpha, top, x_max);
+    g.j0 = (y_min / h).round() as i64;
+    g.ny = ((top - y_min) / h).round() as usize + 1;
+    g
+}
+
+#[test]
+fn hydrostatic_bed_with_measured_surface_and_density() {
+    let alpha = 50.0;
+    let g = tall_grid(0.5, alpha, -3.5, 14.0, 30.0);
+    let kin = kinematics(g, alpha, translation(5.0));
+    let (sf, count) = bed(&g, 0.82, -3.0, |_| 10.0);
+    let s = scene(alpha, 30.0, 0.05, None);
+    let res = solve(&KineticsInput {
+        kin: &kin,
+        surface: SurfaceInput::Measured(SolidFraction {
+            solid_fraction: &sf,
+            count: &count,
+            full_column_x: 30.0,
+        }),
+        scene: &s,
+        blade_top: Some(12.0),
+        density_override: None,
+    })
+    .unwrap();
+    assert!((res.surface.phi_b.unwrap() - 0.82).abs() < 1e-12);
+    assert!((res.surface.h_bed - 10.0).abs() < 1e-12);
+    assert_eq!(res.rho_source, "grains.density × phi_b");
+    let rho = s.grains.density * 0.82;
+    assert!(rel(res.rho, rho) < 1e-12);
+    assert!(
+        (res.force.y_top - 10.0).abs() < 1e-9,
+        "Y_top {}",
+        res.force.y_top
+    );
+    assert_force(&res, lithostatic_force(rho, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn density_override_wins_and_a_flat_field_without_density_is_refused() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, translation(1.0));
+    let s = scene(alpha, 25.0, 0.05, None);
+    let err = run_flat(&kin, &s, 6.0).unwrap_err().to_string();
+    assert!(err.contains("espm.density"), "{err}");
+    let res = solve(&KineticsInput {
+        kin: &kin,
+        surface: SurfaceInput::Flat { height: 6.0 },
+        scene: &scene(alpha, 25.0, 0.05, Some(2.0)),
+        blade_top: Some(6.0),
+        density_override: Some(1.5),
+    })
+    .unwrap();
+    assert_eq!((res.rho, res.rho_source), (1.5, "--density"));
+    assert_force(&res, lithostatic_force(1.5, 1.0, 6.0, alpha), 1e-6);
+}
+
+/// A manufactured solution on Y ∈ [0, H], X ∈ [X_p(Y), X_max]: the isochoric velocity of
+/// the stream function ψ = γY²/2 + εγℓ² sin(X/ℓ) sin(Y/ℓ) (minus v_c x̂), the pressure
+/// p = ρg(H − Y)[1 + c₀(X_max − X)/X_max (1 + 0.3 sin Y)] (lithostatic at X_max and zero at the
+/// surface), and the acceleration that σ = −p1 + k p D̂ balances in (5.4)–(5.5).
+struct Manufactured {
+    alpha: f64,
+    phi: f64,
+    k: f64,
+    rho: f64,
+    depth: f64,
+    x_max: f64,
+}
+
+impl Manufactured {
+    const VC: f64 = 2.0;
+    const GAMMA: f64 = 1.0;
+    const EPS: f64 = 0.4;
+    const ELL: f64 = 3.0;
+    const C0: f64 = 0.8;
+
+    fn new(phi: f64) -> Self {
+        Manufactured {
+            alpha: 50.0,
+            phi,
+            k: k_of_phi(phi),
+            rho: 1.1,
+            depth: 4.0,
+            x_max: 8.0,
+        }
+    }
+
+    fn velocity(&self, x: f64, y: f64) -> ([f64; 2], [[f64; 2]; 2]) {
+        let (g, e, l) = (Self::GAMMA, Self::EPS, Self::ELL);
+        let (sx, cx, sy, cy) = ((x / l).sin(), (x / l).cos(), (y / l).sin(), (y / l).cos());
+        let v = [
+            -Self::VC + g * y + e * g * l * sx * cy,
+            -e * g * l * cx * sy,
+        ];
+        let lxx = e * g * cx * cy;
+        let grad = [[lxx, g - e * g * sx * sy], [e * g * sx * sy, -lxx]];
+        (v, grad)
+    }
+
+    fn dhat(&self, x: f64, y: f64) -> [f64; 3] {
+        let (_, l) = self.velocity(x, y);
+        let d = [l[0][0], 0.5 * (l[0][1] + l[1][0]), l[1][1]];
+        let n = (d[0] * d[0] + 2.0 * d[1] * d[1] + d[2] * d[2]).sqrt();
+        d.map(|c| c / n)
+    }
+
+    fn p(&self, x: f64, y: f64) -> f64 {
+        let shape = 1.0 + Self::C0 * (self.x_max - x) / self.x_max * (1.0 + 0.3 * y.sin());
+        self.rho * (self.depth - y) * shape
+    }
+
+    /// a from the momentum balances (5.4)–(5.5) with σ = −p1 + k p D̂: ρa = ∇·σ − ρg ŷ. The
+    /// derivatives of σ are central differences of the analytic σ (step 1e-5, error ~1e-10).
+    /// (5.6), eliminated from these two, then holds for p without being used to build a.
+    fn point(&self, x: f64, y: f64) -> Point {
+        let (v, l) = self.velocity(x, y);
+        let del = 1e-5;
+        let ddx =
+            |c: usize| (self.stress(x + del, y)[c] - self.stress(x - del, y)[c]) / (2.0 * del);
+        let ddy =
+            |c: usize| (self.stress(x, y + del)[c] - self.stress(x, y - del)[c]) / (2.0 * del);
+        let ax = (ddx(0) + ddy(1)) / self.rho;
+        let ay = (ddx(1) + ddy(2)) / self.rho - 1.0;
+        Point { v, l, a: [ax, ay] }
+    }
+
+    fn stress(&self, x: f64, y: f64) -> [f64; 3] {
+        let (p, d) = (self.p(x, y), self.dhat(x, y));
+        [
+            -p + self.k * p * d[0],
+            self.k * p * d[1],
+            -p + self.k * p * d[2],
+        ]
+    }
+
+    /// F per unit width by composite Simpson with 4000 panels.
+    fn force(&self) -> [f64; 2] {
+        let face = Face::new(self.alpha);
+        let n = 4000;
+        let dy = self.depth / n as f64;
+        let mut f = [0.0; 2];
+        for i in 0..=n {
+            let y = i as f64 * dy;
+            let w = if i == 0 || i == n {
+                1.0
+            } else {
+                [2.0, 4.0][i % 2]
+            } * dy
+                / 3.0;
+            let t = face.traction(self.stress(face.x_p(y), y));
+            f[0] += w * t[0] / face.sin;
+            f[1] += w * t[1] / face.sin;
+        }
+        f
+    }
+
+    /// Largest relative error of p over the integrated nodes, and of |F|, at spacing h.
+    fn errors(&self, h: f64) -> (f64, f64, KineticsResult) {
+        let g = grid(h, self.alpha, self.depth, self.x_max);
+        let kin = kinematics(g, self.alpha, |x, y| self.point(x, y));
+        let s = scene(self.alpha, self.phi, 0.05, Some(self.rho));
+        let res = run_flat(&kin, &s, self.depth).unwrap();
+        let (mut ep, mut pmax): (f64, f64) = (0.0, 0.0);
+        for k in 0..g.len() {
+            if res.integrated[k] {
+                let (ix, iy) = g.coords(k);
+                let exact = self.p(g.x(ix), g.y(iy));
+                ep = ep.max((res.pressure[k] - exact).abs());
+                pmax = pmax.max(exact);
+            }
+        }
+        let fe = self.force();
+        let f = &res.force.per_width;
+        let ef = (f.fx - fe[0]).hypot(f.fy - fe[1]) / fe[0].hypot(fe[1]);
+        (ep / pmax, ef, res)
+    }
+}
+
+#[test]
+fn manufactured_solution_recovers_p_and_f_at_second_order() {
+    for phi in [10.0, 25.0, 38.0] {
+        let m = Manufactured::new(phi);
+        let hs = [0.5, 0.25, 0.125];
+        let runs: Vec<(f64, f64, KineticsResult)> = hs.iter().map(|&h| m.errors(h)).collect();
+        for (h, (ep, ef, res)) in hs.iter().zip(&runs) {
+            eprintln!(
+                "phi {phi} h {h}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
+                res.step_error
+            );
+            // Every row from the face to X_max flows and is integrated.
+            let g = res.grid;
+            assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
+        }
+        for w in runs.windows(2) {
+            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
+            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
+            assert!((3.2..5.0).contains(&rp), "phi {phi}: p error ratio {rp}");
+            assert!((3.0..5.5).contains(&rf), "phi {phi}: F error ratio {rf}");
+        }
+        // The step-doubling estimate sees the ODE's part of the error (not that of the
+        // differences of D̂): the right order of magnitude, and a warning where it is large.
+        for (ep, _, res) in &runs {
+            let ratio = res.step_error / ep;
+            assert!(
+                (0.15..2.0).contains(&ratio),
+                "phi {phi}: estimate/error {ratio}"
+            );
+            assert_eq!(warned(res, "step doubling"), res.step_error > 0.02);
+        }
+        if phi < 30.0 {
+            assert!(runs[1].0 < 5e-3 && runs[1].1 < 5e-3, "phi {phi}, h = 0.25");
+        } else {
+            // Near the singular angle A = k²/2 − 1 = −0.19 amplifies the error: 38% in p at
+            // h = 0.25 on this field, and the user is told.
+            assert!(runs.iter().all(|r| warned(&r.2, "step doubling")));
+        }
+    }
+}
+
+/// The point values of a steady velocity field: L by central differences of the analytic V
+/// (step 1e-6, error ~1e-10), a = L·V.
+fn from_velocity(v: impl Fn(f64, f64) -> [f64; 2]) -> impl Fn(f64, f64) -> Point {
+    move |x, y| {
+        let del = 1e-6;
+        let (vxp, vxm) = (v(x + del, y), v(x - del, y));
+        let (vyp, vym) = (v(x, y + del), v(x, y - del));
+        let l = [0, 1].map(|i| {
+            [
+                (vxp[i] - vxm[i]) / (2.0 * del),
+                (vyp[i] - vym[i]) / (2.0 * del),
+            ]
+        });
+        let vv = v(x, y);
+        let a = [0, 1].map(|i| l[i][0] * vv[0] + l[i][1] * vv[1]);
+        Point { v: vv, l, a }
+    }
+}
+
+/// Grains pushed by the plough, in the plough frame: the isochoric corner flow of the stream
+/// function ψ = −v_c r g(θ) about the tip (polar angle θ from +X). Below the shear band
+/// θ_b = 35°, g = sin θ (rigid, V = −v_c x̂); in the wedge θ_b … θ_f = 180° − α between the band
+/// and the face, g is the quadratic in θ that joins it with continuous slope and vanishes on
+/// the face (no flow through it). V_r = −v_c g′, V_θ = v_c g: the grains in the wedge are
+/// turned up along the face, in radial shear D_rθ = −v_c (g + g″)/(2r), as in a passive failure
+/// wedge. The tip itself (r = 0) is singular and left invalid.
+fn plough_flow(alpha: f64, vc: f64) -> impl Fn(f64, f64) -> Point {
+    let (tb, tf) = (35f64.to_radians(), (180.0 - alpha).to_radians());
+    let span = tf - tb;
+    let c2 = -tb.sin() - span * tb.cos();
+    // g and g′ of θ.
+    let g = move |t: f64| -> (f64, f64) {
+        if t <= tb {
+            (t.sin(), t.cos())
+        } else {
+            let s = (t - tb) / span;
+            (
+                tb.sin() + tb.cos() * span * s + c2 * s * s,
+                tb.cos() + 2.0 * c2 * s / span,
+            )
+        }
+    };
+    let flow = from_velocity(move |x, y| {
+        let t = y.atan2(x);
+        let (gv, gd) = g(t);
+        let (vr, vt) = (-vc * gd, vc * gv);
+        [vr * t.cos() - vt * t.sin(), vr * t.sin() + vt * t.cos()]
+    });
+    move |x, y| {
+        if x.hypot(y) < 1e-3 {
+            let nan = f64::NAN;
+            return Point {
+                v: [nan; 2],
+                l: [[nan; 2]; 2],
+                a: [nan; 2],
+            };
+        }
+        flow(x, y)
+    }
+}
+
+struct Case {
+    alpha: f64,
+    phi: f64,
+    beta: f64,
+    h: f64,
+    vc: f64,
+}
+
+impl Case {
+    fn new() -> Case {
+        Case {
+            alpha: 50.0,
+            phi: 25.0,
+            beta: 0.05,
+            h: 0.5,
+            vc: 2.0,
+        }
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        let g = grid(self.h, self.alpha, 10.0, 24.0);
+        kinematics(g, self.alpha, plough_flow(self.alpha, self.vc))
+    }
+
+    fn run(&self, kin: &Kinematics) -> Result<KineticsResult, KineticsError> {
+        run_flat(
+            kin,
+            &scene(self.alpha, self.phi, self.beta, Some(1.0)),
+            10.0,
+        )
+    }
+}
+
+/// Finite force and finite p, σ at every valid node ahead of the face.
+fn assert_finite(res: &KineticsResult, kin: &Kinematics) {
+    let f = &res.force.per_width;
+    for v in [f.fx, f.fy, f.f_n, f.f_t] {
+        assert!(v.is_finite(), "force {f:?}");
+    }
+    let g = kin.grid;
+    let face = Face::new(50.0);
+    for k in 0..g.len() {
+        let (ix, iy) = g.coords(k);
+        if kin.valid[k] && (face.ahead(g.x(ix), g.y(iy), g.h) || res.pressure[k].is_finite()) {
+            assert!(res.pressure[k].is_finite(), "p at {ix},{iy}");
+            assert!(res.stress.sxx[k].is_finite() && res.stress.sxy[k].is_finite());
+        }
+    }
+    res.forces_json(&Scene::default(), None).to_json().unwrap();
+}
+
+/// The corner flow is kinematics only: no stress field balances its acceleration, and from
+/// v_c ≈ 10 on its centripetal part drives p tensile near the surface (and is warned of). The
+/// sign checks therefore use the speeds where it is near quasi-static.
+#[test]
+fn a_plough_pushing_grains_feels_a_resisting_compressive_force() {
+    for (phi, vc) in [
+        (10.0, 0.1),
+        (25.0, 1.0),
+        (25.0, 5.0),
+        (30.0, 2.0),
+        (21.3, 1.0),
+    ] {
+        let case = Case {
+            phi,
+            vc,
+            ..Case::new()
+        };
+        let kin = case.kinematics();
+        let res = case.run(&kin).unwrap();
+        assert_finite(&res, &kin);
+        let f = &res.force.per_width;
+        eprintln!("phi {phi} vc {vc}: {f:?} warnings {:?}", res.warnings);
+        assert!(f.fx < 0.0, "F_x {} must resist the motion", f.fx);
+        assert!(f.f_n < 0.0, "F·n̂ {} must press on the face", f.f_n);
+        assert!(res.integrated.iter().any(|&i| i));
+    }
+}
+
+/// The outcome of a run: finite output (checked) with its warnings, or the error's message.
+fn outcome(case: &Case, kin: &Kinematics) -> Result<KineticsResult, String> {
+    match case.run(kin) {
+        Ok(res) => {
+            assert_finite(&res, kin);
+            Ok(res)
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(!msg.is_empty());
+            Err(msg)
+        }
+    }
+}
+
+fn warned(res: &KineticsResult, what: &str) -> bool {
+    res.warnings.iter().any(|w| w.contains(what))
+}
+
+#[test]
+fn friction_angles_from_zero_to_sixty_degrees() {
+    for phi in [0.0, 10.0, 30.0, 42.2, 45.0, 60.0] {
+        let case = Case { phi, ..Case::new() };
+        let kin = case.kinematics();
+        match outcome(&case, &kin) {
+            Ok(res) => {
+                assert!(
+                    phi != 42.2 || warned(&res, "near-singular"),
+                    "{:?}",
+                    res.warnings
+                );
+                if phi > 42.3 {
+                    assert!(warned(&res, "k = ") && warned(&res, "> √2"));
+                    assert!(res.tensile_nodes > 0 && warned(&res, "tensile principal stress"));
+                } else {
+                    assert_eq!(res.tensile_nodes, 0, "phi {phi}");
+                }
+            }
+            // Only the singular angle may refuse, and it must say why.
+            Err(msg) => assert!(phi == 42.2 && msg.contains("42.2"), "phi {phi}: {msg}"),
+        }
+    }
+}
+
+#[test]
+fn yield_thresholds_from_one_to_twenty_percent() {
+    let mut flowing = Vec::new();
+    for beta in [0.01, 0.2] {
+        let case = Case {
+            beta,
+            ..Case::new()
+        };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        assert!((res.dnorm_c - beta * res.dnorm_max).abs() < 1e-15);
+        flowing.push(res.flowing.iter().filter(|&&f| f).count());
+    }
+    assert!(
+        flowing[0] > flowing[1],
+        "a smaller β yields more: {flowing:?}"
+    );
+}
+
+#[test]
+fn coarse_and_fine_grids() {
+    for h in [0.25, 2.0] {
+        let case = Case { h, ..Case::new() };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        assert!(
+            res.force.per_width.fx < 0.0,
+            "h {h}: {:?}",
+            res.force.per_width
+        );
+        assert!(res.integrated.iter().any(|&i| i), "h {h}");
+    }
+}
+
+#[test]
+fn an_entirely_masked_row_is_bridged_and_named() {
+    let case = Case::new();
+    let full = case.run(&case.kinematics()).unwrap();
+    let mut kin = case.kinematics();
+    let g = kin.grid;
+    let iy = g.row_of(3.0).unwrap();
+    for ix in 0..g.nx {
+        kin.valid[g.index(ix, iy)] = false;
+    }
+    let res = outcome(&case, &kin).unwrap();
+    assert!(
+        res.warnings
+            .iter()
+            .any(|w| w.contains("entirely masked") && w.contains("Y = 3")),
+        "{:?}",
+        res.warnings
+    );
+    assert!(res.yield_boundary[iy].is_none());
+    let (a, b) = (res.force.per_width.fx, full.force.per_width.fx);
+    assert!(rel(a, b) < 0.1, "bridged {a} vs full {b}");
+}
+
+#[test]
+fn a_row_whose_first_node_is_far_from_the_face_is_named() {
+    let case = Case::new();
+    let mut kin = case.kinematics();
+    let g = kin.grid;
+    let iy = g.row_of(2.0).unwrap();
+    for ix in 0..g.nx {
+        if g.x(ix) < 0.0 {
+            kin.valid[g.index(ix, iy)] = false;
+        }
+    }
+    let res = outcome(&case, &kin).unwrap();
+    assert!(
+        res.warnings
+            .iter()
+            .any(|w| w.contains("within 2h") && w.contains("Y = 2 (first node X = 0")),
+        "{:?}",
+        res.warnings
+    );
+}
+
+#[test]
+fn an_all_zero_field_is_lithostatic_with_a_warning() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 24.0);
+    let kin = kinematics(g, alpha, |_, _| Point {
+        v: [0.0; 2],
+        l: [[0.0; 2]; 2],
+        a: [0.0; 2],
+    });
+    let res = run_flat(&kin, &scene(alpha, 30.0, 0.05, Some(1.0)), 10.0).unwrap();
+    assert_eq!(res.dnorm_max, 0.0);
+    assert!(warned(&res, "no flow"));
+    assert_force(&res, lithostatic_force(1.0, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn a_rigid_translation_with_round_off_strain_rates_is_not_flow() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 24.0);
+    // Differences of a smoothed constant 20 leave |D| of order 1e-14: noise, not flow.
+    let kin = kinematics(g, alpha, |x, y| Point {
+        v: [-20.0, 0.0],
+        l: [
+            [3e-15 * (7.0 * x).sin(), 2e-15 * (3.0 * y).cos()],
+            [1e-15, -1e-15],
+        ],
+        a: [0.0; 2],
+    });
+    let res = run_flat(&kin, &scene(alpha, 30.0, 0.05, Some(1.0)), 10.0).unwrap();
+    assert!(res.dnorm_max > 0.0 && warned(&res, "no flow"));
+    assert!(res.flowing.iter().all(|&f| !f));
+    assert_force(&res, lithostatic_force(1.0, 1.0, 10.0, alpha), 1e-6);
+}
+
+#[test]
+fn slow_and_fast_ploughs() {
+    for vc in [0.1, 20.0] {
+        let case = Case { vc, ..Case::new() };
+        let kin = case.kinematics();
+        let res = outcome(&case, &kin).unwrap();
+        eprintln!("vc {vc}: {:?} {:?}", res.force.per_width, res.warnings);
+        // The inertial term ρa of (5.6) scales as v_c²: at v_c = 20 the synthetic flow's
+        // unbalanced acceleration makes p tensile somewhere, which must be said.
+        if vc > 10.0 {
+            assert!(warned(&res, "p < 0"), "{:?}", res.warnings);
+        } else {
+            assert!(res.force.per_width.fx < 0.0 && res.force.per_width.f_n < 0.0);
+        }
+    }
+}
+
+fn simple_shear(rate: f64) -> impl Fn(f64, f64) -> Point {
+    move |_, y| Point {
+        v: [-5.0 + rate * y, 0.0],
+        l: [[0.0, rate], [0.0, 0.0]],
+        a: [0.0; 2],
+    }
+}
+
+#[test]
+fn surcharge_rows_are_lithostatic_and_grains_above_the_blade_are_reported() {
+    let alpha = 50.0;
+    let g = tall_grid(0.5, alpha, -3.0, 16.0, 40.0);
+    let kin = kinematics(g, alpha, simple_shear(0.5));
+    let heap = |x: f64| 8.0 + 3.0 * (-(x / 4.0).powi(2)).exp();
+    let (sf, count) = bed(&g, 0.8, -2.5, heap);
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let run = |blade_top| {
+        solve(&KineticsInput {
+            kin: &kin,
+            surface: SurfaceInput::Measured(SolidFraction {
+                solid_fraction: &sf,
+                count: &count,
+                full_column_x: 40.0,
+            }),
+            scene: &s,
+            blade_top,
+            density_override: None,
+        })
+        .unwrap()
+    };
+    let res = run(Some(14.0));
+    assert!((res.surface.h_bed - 8.0).abs() < 1e-6);
+    // The heap meets the face line X = −Y cot α where heap(X_p(Y)) = Y.
+    let face = Face::new(alpha);
+    let (mut lo, mut hi) = (8.0, 11.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if heap(face.x_p(mid)) > mid {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    // Past the last column holding grains ahead of the face the surface is continued flat,
+    // which here costs 0.14 h.
+    assert!(
+        (res.force.y_top - lo).abs() < 0.2 * g.h,
+        "Y_top {} vs {lo}",
+        res.force.y_top
+    );
+    assert!(!warned(&res, "blade"), "{:?}", res.warnings);
+    for iy in 0..g.ny {
+        let y = g.y(iy);
+        let row_integrated = (0..g.nx).any(|ix| res.integrated[g.index(ix, iy)]);
+        assert_eq!(row_integrated, (0.0..=8.0).contains(&y), "row Y = {y}");
+    }
+    // Surcharge rows keep p = ρg(Y_s − Y) in their column.
+    let (ix, iy) = (g.column_of(1.0).unwrap(), g.row_of(9.0).unwrap());
+    let ys = res.surface.at(ix).unwrap();
+    assert!((res.pressure[g.index(ix, iy)] - (ys - 9.0)).abs() < 1e-12);
+    // The heap presses harder than a flat bed; a lower blade cuts the integral and says so.
+    assert!(res.force.per_width.fx < lithostatic_force(1.0, 1.0, 8.0, alpha)[0]);
+    let low = run(Some(7.5));
+    assert!(
+        warned(&low, "grains stand above the blade's top"),
+        "{:?}",
+        low.warnings
+    );
+    assert_eq!(low.force.y_top, 7.5);
+    assert!(low.force.per_width.fx > res.force.per_width.fx);
+}
+
+#[test]
+fn the_singular_angle_on_simple_shear_gives_a_finite_answer_with_a_warning() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 10.0, 20.0), alpha, simple_shear(0.5));
+    let res = run_flat(&kin, &scene(alpha, 42.2, 0.05, Some(1.0)), 10.0).unwrap();
+    assert_finite(&res, &kin);
+    let w = res
+        .warnings
+        .iter()
+        .find(|w| w.contains("near-singular"))
+        .expect("a near-singular warning");
+    assert!(w.contains("row Y = ") && w.contains("X = "), "{w}");
+    // A = k²/2 − 1 of simple shear, at every integrated node.
+    let k = k_of_phi(42.2);
+    for (a, i) in res.ode_a.iter().zip(&res.integrated) {
+        if *i {
+            assert!((a - (k * k / 2.0 - 1.0)).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn a_sign_change_of_a_within_a_run_is_located() {
+    let alpha = 50.0;
+    // Shear with a dilatation rate changing sign along X: A = k²D̂xy² − (1 − kD̂xx)², which
+    // crosses zero near X = 0 for k just below √2.
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, |x, _| {
+        let e = 0.05 * (x - 0.2).tanh();
+        Point {
+            v: [-5.0, 0.0],
+            l: [[e, 0.5], [0.5, e]],
+            a: [0.0; 2],
+        }
+    });
+    let res = run_flat(&kin, &scene(alpha, 42.0, 0.05, Some(1.0)), 6.0);
+    let res = res.unwrap();
+    let w = res
+        .warnings
+        .iter()
+        .find(|w| w.contains("changes sign"))
+        .unwrap_or_else(|| panic!("{:?}", res.warnings));
+    assert!(w.contains("between X = 0 and 0.5"), "{w}");
+    assert_finite(&res, &kin);
+}
+
+#[test]
+fn bad_input_is_a_typed_error_that_says_where() {
+    let alpha = 50.0;
+    let mut kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, simple_shear(0.5));
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let g = kin.grid;
+    let k = g.index(g.column_of(2.0).unwrap(), g.row_of(1.5).unwrap());
+    kin.ax[k] = f64::NAN;
+    let err = run_flat(&kin, &s, 6.0).unwrap_err().to_string();
+    assert!(err.contains("`ax`") && err.contains("X 2, Y 1.5"), "{err}");
+    kin.ax.pop();
+    let err = run_flat(&kin, &s, 6.0).unwrap_err();
+    assert!(
+        matches!(err, KineticsError::GridMismatch { field: "ax", .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn forces_json_has_the_design_keys_and_refuses_non_finite_numbers() {
+    let alpha = 50.0;
+    let kin = kinematics(grid(0.5, alpha, 6.0, 12.0), alpha, translation(1.0));
+    let s = scene(alpha, 25.0, 0.05, Some(1.0));
+    let res = run_flat(&kin, &s, 6.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("forces.json");
+    let dem = espm::kinetics::force::DemForce {
+        fx: -20.0,
+        fy: -10.0,
+        fx_stderr: 0.5,
+        fy_stderr: 0.4,
+        frames: 12,
+    };
+    let json = res.forces_json(&s, Some(dem));
+    json.write(&path).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for key in ["fx", "fy", "fn", "ft"] {
+        assert!(v["espm"][key].is_f64(), "espm.{key}");
+    }
+    assert!((v["espm"]["fx"].as_f64().unwrap() - res.force.per_width.fx).abs() < 1e-12);
+    assert!((v["espm_total"]["fx"].as_f64().unwrap() - 2.5 * res.force.per_width.fx).abs() < 1e-9);
+    assert_eq!(v["dem"]["fx"], -20.0);
+    assert_eq!(v["settings"]["spar"], 0.6);
+    assert_eq!(v["settings"]["rho_source"], "espm.density");
+    assert!(
+        v["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("no flow"))
+    );
+    assert!(!dir.path().join("forces.json.partial").exists());
+    let mut bad = res.forces_json(&s, None);
+    bad.espm.fy = f64::INFINITY;
+    let err = bad
+        .write(&dir.path().join("bad.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("espm.fy"), "{err}");
+    assert!(!dir.path().join("bad.json").exists());
+}
