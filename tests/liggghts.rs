@@ -173,8 +173,9 @@ fn a_hostile_name_is_refused_before_anything_is_written() {
     assert!(err.to_string().contains("`--name`"), "{err}");
 }
 
-/// Runs a deck and checks its dumps and force file; returns the mean of the force's x column.
-fn run_and_check(scene: &Scene, layout: &Layout, opts: &DeckOptions) -> f64 {
+/// Runs a deck and checks its dumps and force file; returns the run's directory and the mean of
+/// the force file's x column.
+fn run_and_check(scene: &Scene, layout: &Layout, opts: &DeckOptions) -> (tempfile::TempDir, f64) {
     let built = deck::build(scene, layout, opts).unwrap();
     let dir = tempfile::tempdir().unwrap();
     deck::write(dir.path(), scene, &built).unwrap();
@@ -203,7 +204,8 @@ fn run_and_check(scene: &Scene, layout: &Layout, opts: &DeckOptions) -> f64 {
     assert!(force.iter().all(|f| f.1.is_finite() && f.2.is_finite()));
     let copied = Scene::load(&dir.path().join("scene.toml")).unwrap();
     assert_eq!(&copied, scene);
-    force.iter().map(|f| f.1).sum::<f64>() / force.len() as f64
+    let mean = force.iter().map(|f| f.1).sum::<f64>() / force.len() as f64;
+    (dir, mean)
 }
 
 #[test]
@@ -215,8 +217,25 @@ fn deck_runs_on_liggghts_and_gives_dumps_and_a_finite_force() {
         return;
     }
     let (scene, layout) = small_scene();
-    let fx = run_and_check(&scene, &layout, &DeckOptions::default());
+    let (dir, fx) = run_and_check(&scene, &layout, &DeckOptions::default());
     assert!(fx < 0.0, "the bed resists the plough: mean fx {fx}");
+    // The deck directory is a dump directory: the whole pipeline runs on it.
+    let out = dir.path().join("espm");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_espm-post"))
+        .arg(dir.path())
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let forces: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("forces.json")).unwrap()).unwrap();
+    for part in ["espm", "dem"] {
+        for key in ["fx", "fy"] {
+            let v = forces[part][key].as_f64().unwrap_or(f64::NAN);
+            assert!(v.is_finite(), "{part}.{key} = {v}");
+        }
+    }
 }
 
 #[test]
@@ -232,7 +251,7 @@ fn deck_runs_on_lammps_and_gives_dumps_and_a_finite_force() {
         engine: Engine::Lammps,
         ..Default::default()
     };
-    let fx = run_and_check(&scene, &layout, &opts);
+    let (_dir, fx) = run_and_check(&scene, &layout, &opts);
     assert!(fx < 0.0, "the bed resists the plough: mean fx {fx}");
 }
 
@@ -249,7 +268,7 @@ fn the_mesh_plough_runs_on_liggghts_in_a_slab() {
         plough: PloughModel::Mesh,
         ..Default::default()
     };
-    let fx = run_and_check(&scene, &layout, &opts);
+    let (_dir, fx) = run_and_check(&scene, &layout, &opts);
     assert!(fx < 0.0, "the bed resists the plate: mean fx {fx}");
 }
 
