@@ -4,6 +4,7 @@
 pub mod atomic_write;
 pub mod cli;
 pub mod corrections;
+pub mod deck;
 pub mod dem;
 pub mod dump;
 pub mod grid;

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod deck;
 pub mod demo;
 pub mod field;
 pub mod pipeline;
@@ -22,6 +23,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Write a LIGGGHTS/LAMMPS input deck for a scene.
+    Deck(deck::Args),
     /// The kinetics on a velocity field given on the grid (PIV, another code), skipping dumps.
     Field(field::Args),
     /// The built-in default scene through the built-in DEM and the ESPM pipeline.
@@ -40,6 +43,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Deck(args)) => deck::run(args),
         Some(Command::Correct(a)) => correct::run(a),
         Some(Command::Demo(a)) => demo::run(a),
         Some(Command::Field(a)) => field::run(a),
