@@ -2,6 +2,7 @@
 //! (Sonar, Modi & Sharma, J. Fluid Mech. 2019). See `ARCHITECTURE.md` for the stages.
 
 pub mod atomic_write;
+pub mod bridge;
 pub mod cli;
 pub mod corrections;
 pub mod deck;

@@ -22,7 +22,7 @@ pub struct Args {
 
 /// The demo's start-up, left out of the averages: the first half of the plough's travel, over
 /// which the heap in front of it grows (the force settles after about 20 units).
-fn start_up(scene: &crate::scene::Scene) -> f64 {
+pub(crate) fn start_up(scene: &crate::scene::Scene) -> f64 {
     0.5 * scene.dem.travel / scene.plough.speed
 }
 

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod crosscheck;
 pub mod deck;
 pub mod demo;
 pub mod field;
@@ -35,8 +36,10 @@ pub enum Command {
     Spline(spline::Args),
     /// e_rel (eq. 4.5) between the fields of runs on one grid.
     Compare(compare::Args),
-    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    /// Runs a plough scene with the built-in 2D DEM (or LIGGGHTS/LAMMPS) into a dump directory.
     Simulate(simulate::Args),
+    /// One scene on the built-in DEM and on LIGGGHTS, ESPM on both: e_rel of D and the forces.
+    Crosscheck(crosscheck::Args),
 }
 
 /// Runs the command line's request.
@@ -50,5 +53,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Crosscheck(args)) => crosscheck::run(args),
     }
 }

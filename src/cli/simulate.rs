@@ -1,5 +1,7 @@
-//! `espm-post simulate SCENE -o DUMPDIR [--threads N] [--engine builtin]`: runs a plough scene
-//! with the built-in 2D DEM into a dump directory that the pipeline reads like a LIGGGHTS one.
+//! `espm-post simulate SCENE -o DUMPDIR [--threads N] [--engine builtin|liggghts|lammps]
+//! [--np N]`: runs a plough scene with the built-in 2D DEM into a dump directory that the
+//! pipeline reads like a LIGGGHTS one, or on LIGGGHTS/LAMMPS through its deck
+//! ([`crate::bridge::simulate`]; the deck and the scene are written into DUMPDIR).
 
 use crate::dem::{RunOptions, RunReport};
 use anyhow::Context;
@@ -18,20 +20,28 @@ pub struct Args {
     /// depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// DEM engine; only `builtin` for now.
+    /// DEM engine: `builtin`, `liggghts` or `lammps`.
     #[arg(long, default_value = "builtin")]
     pub engine: String,
+    /// MPI ranks for liggghts/lammps (`mpirun -np N` when N > 1; per-rank dumps).
+    #[arg(long, default_value_t = 1)]
+    pub np: usize,
 }
 
 /// Runs `simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.engine != "builtin" {
-        anyhow::bail!(
-            "--engine {}: unknown engine (available: builtin)",
-            args.engine
-        );
-    }
+    let engine = match args.engine.as_str() {
+        "builtin" => None,
+        "liggghts" => Some(crate::deck::Engine::Liggghts),
+        "lammps" => Some(crate::deck::Engine::Lammps),
+        other => {
+            anyhow::bail!("--engine {other}: unknown engine (available: builtin, liggghts, lammps)")
+        }
+    };
     let scene = crate::scene::Scene::load(&args.scene)?;
+    if let Some(engine) = engine {
+        return run_on_engine(&scene, &args, engine);
+    }
     let threads = args.threads.unwrap_or(scene.dem.threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -44,6 +54,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .install(|| crate::dem::simulate(&scene, &args.out, &opts))
         .with_context(|| format!("simulating {}", args.scene.display()))?;
     print_report(&report, &args.out, pool.current_num_threads());
+    Ok(())
+}
+
+/// Runs the scene on a real engine into the dump directory and prints the same summary.
+fn run_on_engine(
+    scene: &crate::scene::Scene,
+    args: &Args,
+    engine: crate::deck::Engine,
+) -> anyhow::Result<()> {
+    let report = crate::bridge::simulate(scene, &args.out, engine, args.np)
+        .with_context(|| format!("simulating {} on {engine:?}", args.scene.display()))?;
+    for w in &report.run.warnings {
+        eprintln!("warning: {w}");
+    }
+    report.lines().iter().for_each(|l| println!("{l}"));
     Ok(())
 }
 
