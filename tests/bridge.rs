@@ -1,6 +1,6 @@
-//! `espm-post simulate --engine liggghts` and `espm-post crosscheck` with the real LIGGGHTS
-//! (and Open MPI for 2 ranks). Each test skips, with a message, when `liggghts` or `mpirun` is
-//! not on PATH. Engine runs are serialised (one at a time): two cores shared by an MPI run and
+//! `espm-post simulate --engine liggghts|lammps` and `espm-post crosscheck` with the real
+//! engines (and Open MPI for 2 ranks). Each test skips, with a message, when `liggghts`, `lmp`
+//! or `mpirun` is not on PATH. Engine runs are serialised (one at a time): two cores shared by an MPI run and
 //! another engine slow both down tenfold.
 
 use espm::bridge::compare::field_e_rel;
@@ -63,7 +63,7 @@ fn scene_file(text: &str) -> (tempfile::TempDir, PathBuf) {
     (dir, path)
 }
 
-/// A run on LIGGGHTS by `espm-post simulate`, then `espm-post DUMPDIR [ARGS]` on it: its
+/// A run on an engine by `espm-post simulate`, then `espm-post DUMPDIR [ARGS]` on it: its
 /// directory and the simulate's stdout.
 struct Run {
     dir: tempfile::TempDir,
@@ -76,7 +76,7 @@ impl Run {
     }
 }
 
-fn liggghts_run(scene_text: &str, np: usize, pipeline_args: &[&str]) -> Run {
+fn engine_run(engine: &str, scene_text: &str, np: usize, pipeline_args: &[&str]) -> Run {
     let (dir, scene) = scene_file(scene_text);
     let dumps = dir.path().join("dumps");
     let np = np.to_string();
@@ -86,7 +86,7 @@ fn liggghts_run(scene_text: &str, np: usize, pipeline_args: &[&str]) -> Run {
         "-o".as_ref(),
         dumps.as_os_str(),
         "--engine".as_ref(),
-        "liggghts".as_ref(),
+        engine.as_ref(),
         "--np".as_ref(),
         np.as_ref(),
     ]);
@@ -100,15 +100,14 @@ fn forces(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("espm/forces.json")).unwrap()).unwrap()
 }
 
-#[test]
-fn simulate_on_liggghts_gives_a_dump_dir_that_the_pipeline_reads() {
-    if !tools_or_skip(
-        "simulate_on_liggghts_gives_a_dump_dir_that_the_pipeline_reads",
-        &["liggghts"],
-    ) {
-        return;
-    }
-    let run = liggghts_run(TINY, 1, &[]);
+fn liggghts_run(scene_text: &str, np: usize, pipeline_args: &[&str]) -> Run {
+    engine_run("liggghts", scene_text, np, pipeline_args)
+}
+
+/// `simulate --engine E` on the tiny scene, then `espm-post DUMPDIR` as it is: the built-in
+/// engine's summary lines, the scene in the directory, finite ESPM and DEM forces.
+fn check_simulate(engine: &str) {
+    let run = engine_run(engine, TINY, 1, &[]);
     let lines: Vec<&str> = run.stdout.lines().collect();
     for (line, start) in lines.iter().zip([
         "settling:  grains ",
@@ -132,6 +131,47 @@ fn simulate_on_liggghts_gives_a_dump_dir_that_the_pipeline_reads() {
         }
     }
     assert_eq!(f["dem"]["frames"], TINY_FRAMES);
+}
+
+#[test]
+fn simulate_on_liggghts_gives_a_dump_dir_that_the_pipeline_reads() {
+    if tools_or_skip(
+        "simulate_on_liggghts_gives_a_dump_dir_that_the_pipeline_reads",
+        &["liggghts"],
+    ) {
+        check_simulate("liggghts");
+    }
+}
+
+#[test]
+fn simulate_on_lammps_gives_a_dump_dir_that_the_pipeline_reads() {
+    if tools_or_skip(
+        "simulate_on_lammps_gives_a_dump_dir_that_the_pipeline_reads",
+        &["lmp"],
+    ) {
+        check_simulate("lammps");
+    }
+}
+
+#[test]
+fn an_unknown_engine_is_refused_naming_the_choices() {
+    let (dir, scene) = scene_file(TINY);
+    let unused = dir.path().join("dumps");
+    let out = Command::new(env!("CARGO_BIN_EXE_espm-post"))
+        .arg("simulate")
+        .arg(&scene)
+        .arg("-o")
+        .arg(&unused)
+        .args(["--engine", "gromacs"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--engine gromacs") && err.contains("builtin, liggghts, lammps"),
+        "{err}"
+    );
+    assert!(!unused.exists());
 }
 
 /// Lab-frame velocity U = V + v_c x̂ of a `velocity.csv`, nodes with at least `min_count`
