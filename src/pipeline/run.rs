@@ -39,6 +39,8 @@ pub struct Report {
     pub time_span: (f64, f64),
     pub samples: u64,
     pub megabytes: f64,
+    /// Wall time of reading, pairing and binning the dumps, and of the whole run.
+    pub collect_seconds: f64,
     pub seconds: f64,
     pub skipped: Vec<String>,
     pub warnings: Vec<String>,
@@ -63,10 +65,11 @@ impl fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "read {:.1} MB in {:.2} s ({:.0} MB/s)",
+            "read {:.1} MB in {:.2} s ({:.0} MB/s); whole run {:.2} s",
             self.megabytes,
-            self.seconds,
-            self.megabytes / self.seconds.max(1e-9)
+            self.collect_seconds,
+            self.megabytes / self.collect_seconds.max(1e-9),
+            self.seconds
         )?;
         for s in &self.skipped {
             writeln!(f, "skipped: {s}")?;
@@ -93,6 +96,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         },
     )?;
     let collected = collect(&series, &plan.scene, &plan.collect)?;
+    let collect_seconds = started.elapsed().as_secs_f64();
     let mut warnings = series.warnings().to_vec();
     warnings.extend(collected.warnings.iter().cloned());
     let mut outputs = write_velocity(plan, &collected)?;
@@ -110,8 +114,9 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let result = solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density)?;
     let mut forces = forces_json(&result, &input, &plan.scene, &warnings)?;
     if plan.sensitivity {
-        let v =
-            super::sensitivity::variants(plan, &series, &input, super::post::mean_force(&result));
+        let rho = result.kinetics.last().map_or(f64::NAN, |k| k.rho);
+        let base = super::post::mean_force(&result);
+        let v = super::sensitivity::variants(plan, &series, &input, base, rho);
         outputs.extend(super::sensitivity::tornado(&plan.out, &v)?);
         forces["sensitivity"] = serde_json::to_value(v)?;
     }
@@ -135,6 +140,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         ),
         samples: collected.samples,
         megabytes: series.bytes() as f64 / 1e6,
+        collect_seconds,
         seconds: started.elapsed().as_secs_f64(),
         skipped: series.skipped().to_vec(),
         warnings,

@@ -19,7 +19,8 @@ pub struct Variant {
     pub setting: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub espm: Option<ForceComponents>,
-    /// Relative change of F_x and F_y from the base run, in percent.
+    /// Relative change of F_x and F_y from the base run, 100 (F − F_base)/F_base: positive
+    /// when the component grows in the base run's direction.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub change_fx_percent: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -64,8 +65,9 @@ fn moves(plan: &Plan) -> Vec<Move> {
     ]
 }
 
+/// 100 (v − base)/base: positive when the component grows in the base's direction.
 fn percent(v: f64, base: f64) -> Option<f64> {
-    (base != 0.0).then(|| 100.0 * (v - base) / base.abs())
+    (base != 0.0).then(|| 100.0 * (v - base) / base)
 }
 
 /// Runs every variant on the collected run (re-binning the dumps for a new grid).
@@ -74,12 +76,13 @@ pub fn variants(
     src: &dyn FrameSource,
     base_input: &PostInput,
     base: ForceComponents,
+    base_rho: f64,
 ) -> Vec<Variant> {
     let bar = crate::progress::bar(moves(plan).len() as u64, "sensitivity");
     let out = moves(plan)
         .into_iter()
         .map(|m| {
-            let force = one(plan, src, base_input, &m);
+            let force = one(plan, src, base_input, &m, base_rho);
             bar.inc(1);
             let (espm, error) = match force {
                 Ok(f) => (Some(f), None),
@@ -99,13 +102,20 @@ pub fn variants(
     out
 }
 
+/// The force of one variant. A flat surface has no solid fraction to weigh the bed by, so it
+/// keeps the base run's density.
 fn one(
     plan: &Plan,
     src: &dyn FrameSource,
     base_input: &PostInput,
     m: &Move,
+    base_rho: f64,
 ) -> anyhow::Result<ForceComponents> {
-    let density = m.scene.espm.density;
+    let density = m
+        .scene
+        .espm
+        .density
+        .or(m.choices.flat_surface.then_some(base_rho));
     if !m.rebin {
         let r = solve_windows(base_input, &m.scene, m.choices, density)?;
         return Ok(mean_force(&r));
@@ -140,7 +150,7 @@ pub fn tornado(
     }
     let labels = crate::plot::Labels {
         title: "Sensitivity of F_x to the method's choices".into(),
-        x: "change of F_x from the base run (%)".into(),
+        x: "change of F_x relative to the base run (%; + = larger in magnitude)".into(),
         y: "choice moved (first setting blue, second red)".into(),
     };
     crate::plot::tornado(&out.join("sensitivity_tornado"), &labels, &bars)
