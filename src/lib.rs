@@ -8,6 +8,7 @@ pub mod deck;
 pub mod dem;
 pub mod dump;
 pub mod grid;
+pub mod inclined;
 pub mod kinematics;
 pub mod kinetics;
 pub mod output;

@@ -35,6 +35,9 @@ pub struct SampleSettings {
     pub source: VelocitySource,
     /// Name of a per-grain pressure column (eq. 5.7) to bin, when present.
     pub pressure_column: String,
+    /// No plough: positions and velocities stay in the lab frame (the inclined plane of
+    /// Appendix B); every atom not of a wall type is a grain.
+    pub lab_frame: bool,
 }
 
 impl SampleSettings {
@@ -57,11 +60,12 @@ impl SampleSettings {
             three_d: scene.plane == Plane::Xz,
             source,
             pressure_column: "pressure".to_string(),
+            lab_frame: false,
         }
     }
 
     fn is_grain(&self, kind: i64) -> bool {
-        kind != self.plough_type && !self.wall_types.contains(&kind)
+        (self.lab_frame || kind != self.plough_type) && !self.wall_types.contains(&kind)
     }
 }
 
@@ -129,6 +133,15 @@ fn plane_axes(frame: &Frame, plane: Plane) -> (&[f64], &[f64]) {
 
 /// The plough's state in a frame.
 pub fn plough_state(frame: &Frame, s: &SampleSettings) -> Result<PloughState, SampleError> {
+    if s.lab_frame {
+        return Ok(PloughState {
+            timestep: frame.timestep,
+            t: frame.timestep as f64 * s.dt,
+            tip: [0.0, 0.0],
+            blade_top: 0.0,
+            force: None,
+        });
+    }
     let (x, y) = plane_axes(frame, s.plane);
     let mut tip: Option<[f64; 2]> = None;
     let mut top = f64::NEG_INFINITY;

@@ -99,11 +99,22 @@ pub struct Collected {
 /// Frames read per batch per thread: bounded memory, enough work to share.
 const FRAMES_PER_THREAD: usize = 4;
 
-/// Reads every frame of `src` (from `cs.from_time` on), samples and bins them.
+/// Reads every frame of `src` (from `cs.from_time` on), samples and bins them in the plough
+/// frame.
 pub fn collect(
     src: &dyn FrameSource,
     scene: &Scene,
     cs: &CollectSettings,
+) -> anyhow::Result<Collected> {
+    collect_with(src, scene, cs, SampleSettings::from_scene(scene, cs.source))
+}
+
+/// [`collect`] with given sample settings (e.g. the lab frame of a flow without plough).
+pub fn collect_with(
+    src: &dyn FrameSource,
+    scene: &Scene,
+    cs: &CollectSettings,
+    ss: SampleSettings,
 ) -> anyhow::Result<Collected> {
     let start = match cs.from_time {
         Some(t0) => (0..src.len())
@@ -122,7 +133,6 @@ pub fn collect(
             ))
         );
     }
-    let ss = SampleSettings::from_scene(scene, cs.source);
     let time = |i: usize| src.timestep(i) as f64 * scene.dt;
     let windows = window_plan(scene, cs, time(0), time(n - 1));
     let first = src.read(0)?;

@@ -1,0 +1,348 @@
+//! ESPM on steady flow down an inclined plane (paper Appendix B), the method's check against
+//! an exact answer: P = ρ g cos θ (h − z) and τ = ρ g sin θ (h − z) (B 1).
+//!
+//! Inputs: a binned field in the frame of the base (x along the slope, y = z normal to it,
+//! gravity g (sin θ, −cos θ)), periodic in x. Each row is pooled over x into a profile u(z),
+//! v(z), solid fraction φ(z); u and v are smoothed by R's `smooth.spline` along z and
+//! differentiated, giving D = [[0, u'/2], [u'/2, v']] and a = (u' v, v' v). The flow's top h is
+//! where φ first reaches half the bulk φ_b scanning down (as DESIGN §4.7 finds a free
+//! surface); ρ = grain density × φ_b. The momentum balance normal to the base, with
+//! σ = −p1 + k p D̂ (5.1) and ∂/∂x = 0, is the column analogue of (5.6):
+//!   (1 − k D̂yy) p' − k (D̂yy)' p = −ρ (a_y + g cos θ),  p(h) = 0,
+//! integrated down from h with the per-cell exact scheme of DESIGN §4.8. Then P = −σ_yy =
+//! p (1 − k D̂yy) and τ = σ_xy = k p D̂xy.
+//!
+//! The rheology's friction coefficient in simple shear is τ/P = k/√2; in a steady uniform
+//! flow the momentum balance along the slope forces τ/P = tan θ, so the check sets φ from θ
+//! (k = √2 tan θ), as the ψ variant (6.1) sets φ from the plough's forces. What the check then
+//! tests is the kinematics (that D̂ is the simple shear the rheology assumes) and the pressure
+//! equation (that p comes out lithostatic).
+
+use crate::grid::BinnedField;
+use crate::smooth::SmoothingSpline;
+use serde::Serialize;
+
+/// A row-pooled profile of a binned field: one entry per grid row that holds grains.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub z: Vec<f64>,
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+    pub solid_fraction: Vec<f64>,
+    pub count: Vec<u64>,
+}
+
+/// Pools every row of the first window over x (sample-weighted velocities, mean solid
+/// fraction over the row's columns).
+pub fn profile(field: &BinnedField) -> Profile {
+    let g = &field.grid;
+    let w = &field.windows[0];
+    let mut p = Profile {
+        z: vec![],
+        u: vec![],
+        v: vec![],
+        solid_fraction: vec![],
+        count: vec![],
+    };
+    for iy in 0..g.ny {
+        let (mut n, mut su, mut sv, mut sf) = (0u64, 0.0, 0.0, 0.0);
+        for ix in 0..g.nx {
+            let k = g.index(ix, iy);
+            sf += w.solid_fraction[k];
+            if w.count[k] > 0 {
+                n += w.count[k];
+                su += w.vx[k] * w.count[k] as f64;
+                sv += w.vy[k] * w.count[k] as f64;
+            }
+        }
+        if n > 0 {
+            p.z.push(g.y(iy));
+            p.u.push(su / n as f64);
+            p.v.push(sv / n as f64);
+            p.solid_fraction.push(sf / g.nx as f64);
+            p.count.push(n);
+        }
+    }
+    p
+}
+
+/// The inclined-plane check's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Incline {
+    pub theta_deg: f64,
+    pub gravity: f64,
+    pub grain_density: f64,
+    /// R's spar for the profiles (`None`: no smoothing).
+    pub spar: Option<f64>,
+}
+
+/// ESPM's stresses on the profile beside the analytic ones.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stresses {
+    pub z: Vec<f64>,
+    pub p: Vec<f64>,
+    /// ESPM normal stress P = −σ_yy and shear stress τ = σ_xy.
+    pub normal: Vec<f64>,
+    pub shear: Vec<f64>,
+    /// (B 1) with ρ = grain density × φ_b and the measured h.
+    pub normal_exact: Vec<f64>,
+    pub shear_exact: Vec<f64>,
+    pub dxy_hat: Vec<f64>,
+    pub dyy_hat: Vec<f64>,
+    /// Flow thickness h, bulk solid fraction φ_b, bulk density ρ, k and the φ it implies.
+    pub h: f64,
+    pub phi_b: f64,
+    pub rho: f64,
+    pub k: f64,
+    pub phi_deg: f64,
+}
+
+/// An inclined-plane profile the check cannot use.
+#[derive(Debug, thiserror::Error)]
+pub enum InclineError {
+    #[error("the profile has {0} rows with grains; the check needs at least 8")]
+    TooFewRows(usize),
+    #[error("the flow is not sheared: u' = 0 at z = {0}")]
+    NoShear(f64),
+    #[error("smoothing the profile: {0}")]
+    Spline(#[from] crate::smooth::SplineError),
+}
+
+/// Height where the solid fraction, scanned from the top down, first reaches `level`
+/// (linear between rows).
+fn surface_height(p: &Profile, level: f64) -> f64 {
+    for k in (0..p.z.len()).rev() {
+        if p.solid_fraction[k] >= level {
+            if k + 1 == p.z.len() {
+                return p.z[k];
+            }
+            let (a, b) = (p.solid_fraction[k + 1], p.solid_fraction[k]);
+            return p.z[k + 1] + (p.z[k] - p.z[k + 1]) * (level - a) / (b - a);
+        }
+    }
+    p.z[0]
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The bulk solid fraction and the flow's top: φ_b the mean over the middle 60% of the depth,
+/// found after a first top from the median occupied solid fraction.
+fn bulk(p: &Profile) -> (f64, f64) {
+    let first = surface_height(p, 0.5 * median(p.solid_fraction.clone()));
+    let mid: Vec<f64> =
+        p.z.iter()
+            .zip(&p.solid_fraction)
+            .filter(|(z, _)| **z >= 0.2 * first && **z <= 0.8 * first)
+            .map(|(_, s)| *s)
+            .collect();
+    let phi_b = if mid.is_empty() {
+        median(p.solid_fraction.clone())
+    } else {
+        mid.iter().sum::<f64>() / mid.len() as f64
+    };
+    (phi_b, surface_height(p, 0.5 * phi_b))
+}
+
+/// Values and first derivatives of a smoothed profile column at its own z.
+fn smooth(z: &[f64], f: &[f64], spar: Option<f64>) -> Result<(Vec<f64>, Vec<f64>), InclineError> {
+    match spar {
+        Some(s) => {
+            let fit = SmoothingSpline::fit(z, f, None, s, false)?;
+            Ok((
+                z.iter().map(|x| fit.predict(*x, 0)).collect(),
+                z.iter().map(|x| fit.predict(*x, 1)).collect(),
+            ))
+        }
+        None => {
+            let d = (0..z.len())
+                .map(|k| {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(z.len() - 1));
+                    (f[b] - f[a]) / (z[b] - z[a])
+                })
+                .collect();
+            Ok((f.to_vec(), d))
+        }
+    }
+}
+
+/// ESPM's normal and shear stress on the profile (see the module documentation).
+pub fn stresses(p: &Profile, inc: &Incline) -> Result<Stresses, InclineError> {
+    if p.z.len() < 8 {
+        return Err(InclineError::TooFewRows(p.z.len()));
+    }
+    let theta = inc.theta_deg.to_radians();
+    let k = std::f64::consts::SQRT_2 * theta.tan();
+    let sin_phi = 3.0 * k / (2.0 * 6f64.sqrt() + k);
+    let (phi_b, h) = bulk(p);
+    let rho = inc.grain_density * phi_b;
+    let (_, du) = smooth(&p.z, &p.u, inc.spar)?;
+    let (v, dv) = smooth(&p.z, &p.v, inc.spar)?;
+    let n = p.z.len();
+    let (mut dxy, mut dyy) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..n {
+        let norm = (0.5 * du[i] * du[i] + dv[i] * dv[i]).sqrt();
+        if norm == 0.0 {
+            return Err(InclineError::NoShear(p.z[i]));
+        }
+        dxy[i] = 0.5 * du[i] / norm;
+        dyy[i] = dv[i] / norm;
+    }
+    let pr = integrate_down(p, &dyy, &v, &dv, rho, k, inc.gravity * theta.cos(), h);
+    let normal: Vec<f64> = (0..n).map(|i| pr[i] * (1.0 - k * dyy[i])).collect();
+    let shear: Vec<f64> = (0..n).map(|i| k * pr[i] * dxy[i]).collect();
+    let depth = |z: f64| (h - z).max(0.0);
+    Ok(Stresses {
+        normal_exact: p
+            .z
+            .iter()
+            .map(|z| rho * inc.gravity * theta.cos() * depth(*z))
+            .collect(),
+        shear_exact: p
+            .z
+            .iter()
+            .map(|z| rho * inc.gravity * theta.sin() * depth(*z))
+            .collect(),
+        z: p.z.clone(),
+        p: pr,
+        normal,
+        shear,
+        dxy_hat: dxy,
+        dyy_hat: dyy,
+        h,
+        phi_b,
+        rho,
+        k,
+        phi_deg: sin_phi.asin().to_degrees(),
+    })
+}
+
+/// p from p(h) = 0 down the column: p' = b p + c with b = k (D̂yy)'/(1 − k D̂yy) and
+/// c = −ρ (a_y + g cos θ)/(1 − k D̂yy), piecewise constant per cell, stepped exactly.
+#[allow(clippy::too_many_arguments)]
+fn integrate_down(
+    p: &Profile,
+    dyy: &[f64],
+    v: &[f64],
+    dv: &[f64],
+    rho: f64,
+    k: f64,
+    g_normal: f64,
+    h: f64,
+) -> Vec<f64> {
+    let n = p.z.len();
+    let ddyy: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            (dyy[b] - dyy[a]) / (p.z[b] - p.z[a])
+        })
+        .collect();
+    let coef = |i: usize| {
+        let a = 1.0 - k * dyy[i];
+        (k * ddyy[i] / a, -rho * (v[i] * dv[i] + g_normal) / a)
+    };
+    let mut pr = vec![0.0; n];
+    let top = p.z.iter().rposition(|z| *z <= h).unwrap_or(0);
+    // From h down to the highest row below it, then row to row.
+    let mut prev = (h, 0.0, coef(top));
+    for i in (0..=top).rev() {
+        let (b1, c1) = coef(i);
+        let (b, c) = (0.5 * (prev.2.0 + b1), 0.5 * (prev.2.1 + c1));
+        let dz = prev.0 - p.z[i];
+        pr[i] = step_down(prev.1, b, c, dz);
+        prev = (p.z[i], pr[i], (b1, c1));
+    }
+    pr
+}
+
+/// The exact solution of p' = b p + c over a step dz downward.
+fn step_down(p: f64, b: f64, c: f64, dz: f64) -> f64 {
+    let x = -b * dz;
+    if x.abs() < 1e-12 {
+        p - c * dz
+    } else {
+        p * x.exp() + c / b * (x.exp() - 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Bagnold profile u ∝ h^{3/2} − (h − z)^{3/2}, uniform φ = 0.76 up to h = 30 with a
+    /// linear fall to zero over one row.
+    fn bagnold(h: f64, dz: f64) -> Profile {
+        let rows = (h / dz) as usize + 3;
+        let z: Vec<f64> = (0..rows).map(|j| j as f64 * dz).collect();
+        let u = z
+            .iter()
+            .map(|z| 0.1 * (h.powf(1.5) - (h - z.min(h)).powf(1.5)))
+            .collect();
+        let sf = z
+            .iter()
+            .map(|z| {
+                if *z < h - 0.5 * dz {
+                    0.76
+                } else if *z < h + 0.5 * dz {
+                    0.38
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Profile {
+            u,
+            v: vec![0.0; rows],
+            solid_fraction: sf,
+            count: vec![10; rows],
+            z,
+        }
+    }
+
+    #[test]
+    fn a_bagnold_profile_gives_the_exact_stresses() {
+        let inc = Incline {
+            theta_deg: 22.0,
+            gravity: 1.0,
+            grain_density: 1.0,
+            spar: Some(0.3),
+        };
+        let s = stresses(&bagnold(30.0, 0.5), &inc).unwrap();
+        assert!(
+            (s.phi_b - 0.76).abs() < 1e-12 && (s.h - 30.0).abs() < 1e-9,
+            "{} {}",
+            s.phi_b,
+            s.h
+        );
+        for i in 0..s.z.len() {
+            if s.z[i] > 3.0 && s.z[i] < 27.0 {
+                assert!(
+                    (s.normal[i] / s.normal_exact[i] - 1.0).abs() < 1e-3,
+                    "z {}",
+                    s.z[i]
+                );
+                assert!(
+                    (s.shear[i] / s.shear_exact[i] - 1.0).abs() < 1e-3,
+                    "z {}",
+                    s.z[i]
+                );
+            }
+        }
+        assert!((s.phi_deg - 18.25).abs() < 0.05, "{}", s.phi_deg);
+    }
+
+    #[test]
+    fn an_unsheared_profile_is_refused() {
+        let mut p = bagnold(10.0, 0.5);
+        p.u = vec![1.0; p.z.len()];
+        let inc = Incline {
+            theta_deg: 22.0,
+            gravity: 1.0,
+            grain_density: 1.0,
+            spar: None,
+        };
+        assert!(matches!(stresses(&p, &inc), Err(InclineError::NoShear(_))));
+    }
+}
