@@ -15,6 +15,7 @@ pub mod error;
 pub mod family;
 pub mod frame;
 pub mod header;
+pub mod number;
 pub mod rows;
 pub mod scan;
 pub mod series;

@@ -11,6 +11,7 @@ use super::columns::{PosStyle, Role, role};
 use super::error::{ParseError, ParseErrorKind};
 use super::frame::Frame;
 use super::header::{Header, describe, parse_header};
+use super::number::parse_f64;
 
 /// Where the values of one column go.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -373,7 +374,7 @@ fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> O
         let rest = bytes.get(pos..)?;
         let used = match *slot {
             Slot::Float(k) => {
-                let (v, used) = fast_float2::parse_partial::<f64, _>(rest).ok()?;
+                let (v, used) = parse_f64(rest)?;
                 if !v.is_finite() {
                     return None;
                 }
