@@ -13,11 +13,20 @@ const POW10: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
-/// The number at the start of `b` and the bytes it takes, or `None` when none is there.
-/// Non-finite values (`inf`, `nan`) are returned as such; the caller rejects them.
+/// The finite number at the start of `b` and the bytes it takes, or `None` when no number
+/// is there or it is not finite (`inf`, `nan`, overflow). The fast path yields only finite
+/// values.
 #[inline]
 pub fn parse_f64(b: &[u8]) -> Option<(f64, usize)> {
-    fast_path(b).or_else(|| fast_float2::parse_partial::<f64, _>(b).ok())
+    fast_path(b).or_else(|| slow_path(b))
+}
+
+#[cold]
+#[inline(never)]
+fn slow_path(b: &[u8]) -> Option<(f64, usize)> {
+    fast_float2::parse_partial::<f64, _>(b)
+        .ok()
+        .filter(|(v, _)| v.is_finite())
 }
 
 #[inline(always)]
@@ -91,8 +100,10 @@ mod tests {
         let (v, used) = parse_f64(s.as_bytes()).unwrap();
         assert_eq!(used, s.len(), "{s}");
         assert_eq!(v.to_bits(), expected.to_bits(), "{s}: {v} vs {expected}");
-        let (v, used) = parse_f64(format!("{s} 7").as_bytes()).unwrap();
-        assert_eq!((v.to_bits(), used), (expected.to_bits(), s.len()), "{s}");
+        for tail in [" 7", " 1 2 3 4 5 6 7 8 9 10 11 12\n", "\n"] {
+            let (v, used) = parse_f64(format!("{s}{tail}").as_bytes()).unwrap();
+            assert_eq!((v.to_bits(), used), (expected.to_bits(), s.len()), "{s}");
+        }
     }
 
     #[test]
@@ -149,7 +160,8 @@ mod tests {
             assert!(parse_f64(s.as_bytes()).is_none(), "{s}");
         }
         assert_eq!(parse_f64(b"1e").map(|p| p.1), Some(1));
-        assert!(parse_f64(b"nan").is_some_and(|(v, _)| v.is_nan()));
-        assert!(parse_f64(b"-inf").is_some_and(|(v, _)| v.is_infinite()));
+        for s in ["nan", "-inf", "inf", "1e309", "-2e400"] {
+            assert!(parse_f64(s.as_bytes()).is_none(), "{s}");
+        }
     }
 }

@@ -375,9 +375,6 @@ fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> O
         let used = match *slot {
             Slot::Float(k) => {
                 let (v, used) = parse_f64(rest)?;
-                if !v.is_finite() {
-                    return None;
-                }
                 sink.floats[k].push(v);
                 used
             }
