@@ -360,8 +360,8 @@ fn diagnostics_warnings(d: &Diagnostics) -> Vec<String> {
         w.push(format!(
             "the pressure ODE's discretisation error, estimated by step doubling, reaches \
              {:.1}% of the run's largest p (row Y = {y}, X = {x}): the grid is too coarse for \
-             this field and phi (A = k²/2 − 1 small amplifies it); p and the force are uncertain \
-             by about that much",
+             this field there (steep gradients of D/|D|, or a small A near φ ≈ 42°, amplify \
+             it); p and the force are uncertain by about that much",
             100.0 * e
         ));
     }
