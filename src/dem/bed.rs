@@ -117,9 +117,13 @@ pub fn config(scene: &Scene) -> Config {
     }
 }
 
-/// The grains of the pour: a square lattice of spacing 1.05 d_large filling the container's
-/// width from the base up, jittered in x, random sizes in exact proportions, small random
-/// velocities; all from `dem.seed`.
+/// Solid fraction of the random loose packing the grains are dropped from.
+const LOOSE_FRACTION: f64 = 0.45;
+
+/// The grains of the pour: random sequential placement without overlaps in the container's
+/// width, from the base up to the height that gives a solid fraction of 0.45 (raised by 5%
+/// whenever a grain finds no room in 1000 tries), random sizes in exact proportions, small
+/// random velocities; all from `dem.seed`. Ids 1…N from the bottom up.
 pub fn pour(scene: &Scene) -> Vec<Body> {
     let (g, d) = (&scene.grains, &scene.dem);
     let total = grain_count(scene);
@@ -130,27 +134,95 @@ pub fn pour(scene: &Scene) -> Vec<Body> {
         .flat_map(|(k, &n)| std::iter::repeat_n(k, n))
         .collect();
     sizes.shuffle(&mut rng);
-    let s = 1.05 * scene.large_diameter();
-    let per_row = ((d.bed_length / s).floor() as usize).max(1);
-    let jitter = 0.02 * s;
-    let v0 = 0.1 * (scene.gravity * scene.large_diameter()).sqrt();
-    sizes
+    let area: f64 = sizes
         .iter()
-        .enumerate()
-        .map(|(i, &k)| {
-            let (row, col) = (i / per_row, i % per_row);
-            let x = s * (col as f64 + 0.5) + rng.random_range(-jitter..jitter);
-            let y = s * (row as f64 + 0.5);
-            Body {
-                id: i as u64 + 1,
-                kind: grain_type(k, scene.plough.atom_type),
-                radius: g.diameters[k] / 2.0,
-                pos: [x, y],
-                vel: [rng.random_range(-v0..v0), rng.random_range(-v0..v0)],
-                driven: false,
+        .map(|&k| std::f64::consts::PI * g.diameters[k].powi(2) / 4.0)
+        .sum();
+    let mut height = area / (LOOSE_FRACTION * d.bed_length);
+    let mut grid = Placement::new(d.bed_length, scene.large_diameter());
+    let v0 = 0.1 * (scene.gravity * scene.large_diameter()).sqrt();
+    let mut placed: Vec<(usize, [f64; 2])> = Vec::with_capacity(total);
+    for &k in &sizes {
+        let r = g.diameters[k] / 2.0;
+        let pos = loop {
+            let tries = (0..1000).find_map(|_| {
+                let p = [
+                    rng.random_range(r..d.bed_length - r),
+                    rng.random_range(r..height.max(2.0 * r) - r + 1e-12),
+                ];
+                grid.free(p, r).then_some(p)
+            });
+            match tries {
+                Some(p) => break p,
+                None => height *= 1.05,
             }
+        };
+        grid.insert(pos, r);
+        placed.push((k, pos));
+    }
+    placed.sort_by(|a, b| a.1[1].total_cmp(&b.1[1]).then(a.1[0].total_cmp(&b.1[0])));
+    placed
+        .into_iter()
+        .enumerate()
+        .map(|(i, (k, pos))| Body {
+            id: i as u64 + 1,
+            kind: grain_type(k, scene.plough.atom_type),
+            radius: g.diameters[k] / 2.0,
+            pos,
+            vel: [rng.random_range(-v0..v0), rng.random_range(-v0..v0)],
+            driven: false,
         })
         .collect()
+}
+
+/// A growing grid of placed discs for the overlap test of the pour.
+struct Placement {
+    side: f64,
+    nx: usize,
+    cells: Vec<Vec<([f64; 2], f64)>>,
+}
+
+impl Placement {
+    fn new(length: f64, d_large: f64) -> Placement {
+        let nx = (length / d_large).ceil().max(1.0) as usize;
+        Placement {
+            side: d_large,
+            nx,
+            cells: Vec::new(),
+        }
+    }
+
+    fn cell(&self, p: [f64; 2]) -> (usize, usize) {
+        let cx = ((p[0] / self.side) as usize).min(self.nx - 1);
+        (cx, (p[1] / self.side) as usize)
+    }
+
+    fn free(&self, p: [f64; 2], r: f64) -> bool {
+        let (cx, cy) = self.cell(p);
+        for y in cy.saturating_sub(1)..=cy + 1 {
+            for x in cx.saturating_sub(1)..=(cx + 1).min(self.nx - 1) {
+                let Some(cell) = self.cells.get(y * self.nx + x) else {
+                    continue;
+                };
+                if cell
+                    .iter()
+                    .any(|(q, s)| (p[0] - q[0]).hypot(p[1] - q[1]) <= r + s)
+                {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    fn insert(&mut self, p: [f64; 2], r: f64) {
+        let (cx, cy) = self.cell(p);
+        let k = cy * self.nx + cx;
+        if self.cells.len() <= k {
+            self.cells.resize(k + 1, Vec::new());
+        }
+        self.cells[k].push((p, r));
+    }
 }
 
 /// Pours and settles a bed for `settle_time`; `tick` is called with the steps done.

@@ -26,6 +26,8 @@ pub struct ContactLaw {
     pub zeta: f64,
     /// 2ζ√k_n: the dashpot is `damp · √m_eff · v_n`.
     pub damp: f64,
+    /// 1/k_t (0 when k_t = 0).
+    inv_kt: f64,
 }
 
 impl ContactLaw {
@@ -43,6 +45,7 @@ impl ContactLaw {
             mu,
             zeta,
             damp: 2.0 * zeta * kn.sqrt(),
+            inv_kt: if kt > 0.0 { 1.0 / kt } else { 0.0 },
         }
     }
 
@@ -75,20 +78,36 @@ pub(crate) struct ContactForce {
     pub tangential: f64,
 }
 
-/// Evaluates one contact. `n` unit normal toward the grain, `delta` > 0 the overlap, `dv`
-/// relative velocity v_i − v_j, `spin` = r_i ω_i + r_j ω_j (0 without rotation), `sqrt_meff`
-/// √m_eff, `xi` the pair's tangential history when the law has friction.
+/// Kinematics of one contact, seen from the grain it is evaluated for.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Kinematics {
+    /// Unit normal toward the grain.
+    pub n: [f64; 2],
+    /// Overlap δ > 0.
+    pub delta: f64,
+    /// Relative velocity v_i − v_j.
+    pub dv: [f64; 2],
+    /// r_i ω_i + r_j ω_j (0 without rotation).
+    pub spin: f64,
+    /// √m_eff.
+    pub sqrt_meff: f64,
+}
+
+/// Evaluates one contact; `xi` is the pair's tangential history when the law has friction.
 #[inline(always)]
 pub(crate) fn contact(
     law: &ContactLaw,
-    n: [f64; 2],
-    delta: f64,
-    dv: [f64; 2],
-    spin: f64,
-    sqrt_meff: f64,
+    k: &Kinematics,
     xi: Option<&mut f64>,
     dt: f64,
 ) -> ContactForce {
+    let Kinematics {
+        n,
+        delta,
+        dv,
+        spin,
+        sqrt_meff,
+    } = *k;
     let vn = dv[0] * n[0] + dv[1] * n[1];
     let normal = law.kn * delta - law.damp * sqrt_meff * vn;
     let mut f = [normal * n[0], normal * n[1]];
@@ -101,7 +120,7 @@ pub(crate) fn contact(
         let limit = law.mu * normal.abs();
         if ft.abs() > limit {
             ft = limit.copysign(ft);
-            *xi = -ft / law.kt;
+            *xi = -ft * law.inv_kt;
         }
         f[0] += ft * t[0];
         f[1] += ft * t[1];
@@ -127,18 +146,16 @@ mod tests {
     #[test]
     fn friction_truncates_the_spring_and_rescales_history() {
         let law = ContactLaw::new(1e4, 1e4, 0.5, 1.0);
-        let mut xi = 0.0;
+        let mut xi: f64 = 0.0;
         // overlap 1e-3 → F_n = 10; a large tangential slip → |f_t| capped at 5.
-        let c = contact(
-            &law,
-            [0.0, 1.0],
-            1e-3,
-            [1.0, 0.0],
-            0.0,
-            1.0,
-            Some(&mut xi),
-            1e-2,
-        );
+        let k = Kinematics {
+            n: [0.0, 1.0],
+            delta: 1e-3,
+            dv: [1.0, 0.0],
+            spin: 0.0,
+            sqrt_meff: 1.0,
+        };
+        let c = contact(&law, &k, Some(&mut xi), 1e-2);
         assert!((c.normal - 10.0).abs() < 1e-12);
         assert!((c.tangential.abs() - 5.0).abs() < 1e-12);
         assert!((law.kt * xi.abs() - 5.0).abs() < 1e-12);
@@ -154,17 +171,20 @@ mod tests {
         let dv = [0.3, -1.7];
         let (mut a, mut b) = (0.0, 0.0);
         for _ in 0..5 {
-            let ci = contact(&law, n, 1e-4, dv, 0.1, 0.4, Some(&mut a), 1e-4);
-            let cj = contact(
-                &law,
-                [-n[0], -n[1]],
-                1e-4,
-                [-dv[0], -dv[1]],
-                0.1,
-                0.4,
-                Some(&mut b),
-                1e-4,
-            );
+            let ki = Kinematics {
+                n,
+                delta: 1e-4,
+                dv,
+                spin: 0.1,
+                sqrt_meff: 0.4,
+            };
+            let kj = Kinematics {
+                n: [-n[0], -n[1]],
+                dv: [-dv[0], -dv[1]],
+                ..ki
+            };
+            let ci = contact(&law, &ki, Some(&mut a), 1e-4);
+            let cj = contact(&law, &kj, Some(&mut b), 1e-4);
             assert_eq!(ci.f[0], -cj.f[0]);
             assert_eq!(ci.f[1], -cj.f[1]);
         }

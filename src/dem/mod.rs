@@ -85,7 +85,8 @@ pub struct DemSettings {
     /// paper's depth of cut.
     #[serde(default = "defaults::bed_height")]
     pub bed_height: f64,
-    /// Time the poured grains are given to fall and settle before the plough starts.
+    /// Time the poured grains are given to fall and settle before the plough starts (a bed
+    /// 6 high needs about 8: 3 to fall, 5 for the surface avalanches to stop).
     #[serde(default = "defaults::settle_time")]
     pub settle_time: f64,
     /// Distance the plough travels.
@@ -135,7 +136,7 @@ mod defaults {
         20.0
     }
     pub fn settle_time() -> f64 {
-        8.0
+        10.0
     }
     pub fn travel() -> f64 {
         40.0

@@ -14,14 +14,26 @@ use rayon::prelude::*;
 pub struct NeighbourList {
     pub start: Vec<usize>,
     pub nbr: Vec<u32>,
+    /// Per entry: r_i + r_j and √m_eff, fixed while the pair is listed.
+    pub pair: Vec<PairConst>,
     pub xi: Vec<f64>,
     /// Positions at build time (the rebuild criterion is a displacement of skin / 2).
     pub reference: Vec<[f64; 2]>,
 }
 
+/// Constants of one listed pair.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairConst {
+    /// r_i + r_j.
+    pub rs: f64,
+    /// √(1 / (1/m_i + 1/m_j)).
+    pub sqrt_meff: f64,
+}
+
 /// The neighbours of one body, found from the cell list, with their carried histories.
 struct Row {
     nbr: Vec<u32>,
+    pair: Vec<PairConst>,
     xi: Vec<f64>,
 }
 
@@ -81,6 +93,8 @@ impl Cells {
 pub struct BuildInput<'a> {
     pub pos: &'a [[f64; 2]],
     pub radius: &'a [f64],
+    /// 1/m (0 for driven bodies).
+    pub inv_mass: &'a [f64],
     pub driven: &'a [bool],
     pub skin: f64,
     /// Keep tangential histories (the law has friction).
@@ -101,12 +115,14 @@ impl NeighbourList {
         let mut list = NeighbourList {
             start: Vec::with_capacity(n + 1),
             nbr: Vec::with_capacity(rows.iter().map(|r| r.nbr.len()).sum()),
+            pair: Vec::with_capacity(rows.iter().map(|r| r.nbr.len()).sum()),
             xi: Vec::new(),
             reference: input.pos.to_vec(),
         };
         list.start.push(0);
         for row in rows {
             list.nbr.extend_from_slice(&row.nbr);
+            list.pair.extend_from_slice(&row.pair);
             list.xi.extend_from_slice(&row.xi);
             list.start.push(list.nbr.len());
         }
@@ -118,6 +134,7 @@ impl NeighbourList {
         let c = cells.coord(&p);
         let mut row = Row {
             nbr: Vec::with_capacity(12),
+            pair: Vec::with_capacity(12),
             xi: Vec::new(),
         };
         let y0 = c[1].saturating_sub(1);
@@ -137,6 +154,10 @@ impl NeighbourList {
                 let cut = input.radius[i] + input.radius[k] + input.skin;
                 if dx * dx + dy * dy < cut * cut {
                     row.nbr.push(k as u32);
+                    row.pair.push(PairConst {
+                        rs: input.radius[i] + input.radius[k],
+                        sqrt_meff: (1.0 / (input.inv_mass[i] + input.inv_mass[k])).sqrt(),
+                    });
                 }
             }
         }
@@ -185,9 +206,11 @@ mod tests {
             .map(|i| if i % 2 == 0 { 0.335 } else { 0.235 })
             .collect();
         let driven: Vec<bool> = (0..n).map(|i| i % 7 == 0).collect();
+        let inv_mass: Vec<f64> = (0..n).map(|i| if driven[i] { 0.0 } else { 1.0 }).collect();
         let input = BuildInput {
             pos: &pos,
             radius: &radius,
+            inv_mass: &inv_mass,
             driven: &driven,
             skin: 0.1,
             history: false,

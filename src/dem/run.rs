@@ -170,10 +170,10 @@ fn obtain_bed(
             v_rest
         ));
     }
-    if let Some(path) = &file {
-        if let Err(e) = poured.save(path, &key) {
-            warnings.push(format!("settled bed not cached: {e}"));
-        }
+    if let Some(path) = &file
+        && let Err(e) = poured.save(path, &key)
+    {
+        warnings.push(format!("settled bed not cached: {e}"));
     }
     // The bed file holds these values exactly (round-trip formatting), so this run continues
     // as a later run from the stored bed will.
@@ -203,7 +203,7 @@ fn plough_stage(
     let mut frames = 0;
     loop {
         let n = sys.step_count();
-        if n % every == 0 {
+        if n.is_multiple_of(every) {
             output::write_dump(dumpdir, &output::frame(sys, n, scene.dem.bed_length))?;
             log.push(n, sys.time(), sys.driven_force())?;
             frames += 1;

@@ -17,8 +17,8 @@
 //! Without rotation, no angular velocity is stored or integrated.
 
 use super::DemError;
-use super::law::{ContactLaw, contact};
-use super::neighbours::{BuildInput, NeighbourList};
+use super::law::{ContactLaw, Kinematics, contact};
+use super::neighbours::{BuildInput, NeighbourList, PairConst};
 use rayon::prelude::*;
 
 /// A half-plane wall: bodies live on the side `normal` points to.
@@ -325,6 +325,7 @@ impl System {
         let input = BuildInput {
             pos: &pos,
             radius: &self.props.radius,
+            inv_mass: &self.props.inv_mass,
             driven: &self.props.driven,
             skin: self.cfg.skin,
             history: self.cfg.law.has_friction(),
@@ -402,6 +403,7 @@ impl System {
             cur: &self.cur,
             start: &self.list.start,
             nbr: &self.list.nbr,
+            pair: &self.list.pair,
             reference: &self.list.reference,
             kick,
         };
@@ -501,6 +503,7 @@ struct Pass<'a> {
     cur: &'a [Dyn],
     start: &'a [usize],
     nbr: &'a [u32],
+    pair: &'a [PairConst],
     reference: &'a [[f64; 2]],
     kick: f64,
 }
@@ -527,7 +530,8 @@ impl Pass<'_> {
             }
             load.still = 0;
         }
-        let (f, pn, torque) = self.gather::<F, R>(i, &me, nb, xi, wall_xi);
+        let pairs = &self.pair[self.start[i]..self.start[i + 1]];
+        let (f, pn, torque) = self.gather::<F, R>(i, &me, nb, pairs, xi, wall_xi);
         let (p, dt, kick) = (self.p, self.cfg.dt, self.kick);
         let a = [f[0] * p.inv_mass[i], f[1] * p.inv_mass[i]];
         let mut v = [me.v[0] + kick * dt * a[0], me.v[1] + kick * dt * a[1]];
@@ -589,6 +593,7 @@ impl Pass<'_> {
         i: usize,
         me: &Dyn,
         nb: &[u32],
+        pairs: &[PairConst],
         xi: &mut [f64],
         wall_xi: &mut [f64],
     ) -> ([f64; 2], f64, f64) {
@@ -597,29 +602,35 @@ impl Pass<'_> {
         let inv_i = p.inv_mass[i];
         let mut f = [0.0, -p.weight[i]];
         let (mut pn, mut torque) = (0.0, 0.0);
-        for (k, &j) in nb.iter().enumerate() {
+        for (k, (&j, pc)) in nb.iter().zip(pairs).enumerate() {
             let j = j as usize;
             let o = &self.cur[j];
             let dx = [me.x[0] - o.x[0], me.x[1] - o.x[1]];
             let d2 = dx[0] * dx[0] + dx[1] * dx[1];
-            let rs = ri + p.radius[j];
-            if d2 >= rs * rs {
+            if d2 >= pc.rs * pc.rs {
                 if F {
                     xi[k] = 0.0;
                 }
                 continue;
             }
             let dist = d2.sqrt();
-            let n = [dx[0] / dist, dx[1] / dist];
+            let inv = 1.0 / dist;
+            let n = [dx[0] * inv, dx[1] * inv];
             let dv = [me.v[0] - o.v[0], me.v[1] - o.v[1]];
             let spin = if R {
                 ri * me.w + p.radius[j] * o.w
             } else {
                 0.0
             };
-            let sqrt_meff = (1.0 / (inv_i + p.inv_mass[j])).sqrt();
             let hist = if F { Some(&mut xi[k]) } else { None };
-            let c = contact(law, n, rs - dist, dv, spin, sqrt_meff, hist, dt);
+            let k = Kinematics {
+                n,
+                delta: pc.rs - dist,
+                dv,
+                spin,
+                sqrt_meff: pc.sqrt_meff,
+            };
+            let c = contact(law, &k, hist, dt);
             f[0] += c.f[0];
             f[1] += c.f[1];
             pn += c.normal;
@@ -639,7 +650,14 @@ impl Pass<'_> {
                 let spin = if R { ri * me.w } else { 0.0 };
                 let hist = if F { Some(&mut wall_xi[w]) } else { None };
                 let sqrt_meff = (1.0 / inv_i).sqrt();
-                let c = contact(law, wall.normal, ri - d, me.v, spin, sqrt_meff, hist, dt);
+                let k = Kinematics {
+                    n: wall.normal,
+                    delta: ri - d,
+                    dv: me.v,
+                    spin,
+                    sqrt_meff,
+                };
+                let c = contact(law, &k, hist, dt);
                 f[0] += c.f[0];
                 f[1] += c.f[1];
                 pn += c.normal;
