@@ -21,6 +21,10 @@ pub struct Args {
     /// DEM engine; only `builtin` for now.
     #[arg(long, default_value = "builtin")]
     pub engine: String,
+    /// Only write the initial pour as a LAMMPS data file (atom_style granular) to FILE, and
+    /// exit: the same grains for an engine deck.
+    #[arg(long, value_name = "FILE")]
+    pub pour_data: Option<PathBuf>,
 }
 
 /// Runs `simulate`.
@@ -32,6 +36,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let scene = crate::scene::Scene::load(&args.scene)?;
+    if let Some(path) = &args.pour_data {
+        let n = crate::dem::bed::write_lammps_data(&scene, path)?;
+        println!("{n} grains written to {}", path.display());
+        return Ok(());
+    }
     let threads = args.threads.unwrap_or(scene.dem.threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

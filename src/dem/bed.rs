@@ -439,6 +439,40 @@ pub fn cache_file(dir: &Path, scene: &Scene) -> PathBuf {
     dir.join(format!("bed-{:016x}.txt", fnv1a(&bed_key(scene))))
 }
 
+/// The pour as a LAMMPS/LIGGGHTS data file (`atom_style granular`: id type diameter density
+/// x y z; velocities), box [0, length] × [0, top] × [−0.5, 0.5]: the same initial grains for
+/// an engine deck (the benchmark against LIGGGHTS).
+pub fn write_lammps_data(scene: &Scene, path: &Path) -> Result<usize, DemError> {
+    let grains = pour(scene);
+    let top = grains.iter().map(|b| b.pos[1] + b.radius).fold(0.0, f64::max);
+    let types = scene.grains.diameters.len() + 1;
+    let mut t = format!(
+        "espm pour of {} grains (seed {})\n\n{} atoms\n{types} atom types\n\n0 {} xlo xhi\n0 {} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms\n\n",
+        grains.len(),
+        scene.dem.seed,
+        grains.len(),
+        scene.dem.bed_length,
+        top
+    );
+    for b in &grains {
+        t.push_str(&format!(
+            "{} {} {} {} {} {} 0\n",
+            b.id,
+            b.kind,
+            2.0 * b.radius,
+            scene.grains.density,
+            b.pos[0],
+            b.pos[1]
+        ));
+    }
+    t.push_str("\nVelocities\n\n");
+    for b in &grains {
+        t.push_str(&format!("{} {} {} 0 0 0 0\n", b.id, b.vel[0], b.vel[1]));
+    }
+    write_atomically(path, t.as_bytes())?;
+    Ok(grains.len())
+}
+
 /// Writes `bytes` to a temporary sibling of `path`, then renames it into place.
 pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), DemError> {
     if let Some(dir) = path.parent() {

@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# Particle-steps per second of the built-in DEM beside LIGGGHTS on the demo plough scene
+# (src/dem/demo_scene.toml), both from the same pour, on this machine in this run: 1 thread /
+# 1 rank and 2 threads / 2 ranks, settling and ploughing apart. Prints grains, steps, seconds
+# and particle-steps/s per run, then medians over REPEATS runs and the ratios.
+#   REPEATS=3 benches/dem_vs_liggghts.sh
+# Needs `liggghts` and `mpirun` (Open MPI); the machine may be shared: repeat, read medians.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+REPEATS=${REPEATS:-3}
+cargo build --release --quiet
+BIN=${CARGO_TARGET_DIR:-target}/release/espm-post
+command -v liggghts >/dev/null || { echo "liggghts not found (apt-get install -y liggghts)"; exit 1; }
+WORK=$(mktemp -d /tmp/dem_vs_liggghts.XXXXXX)
+trap 'rm -rf "$WORK"' EXIT
+
+# the demo scene, settling every run (no cached bed)
+sed 's/^\[dem\]/[dem]\nbed_cache = "off"/' src/dem/demo_scene.toml >"$WORK/scene.toml"
+"$BIN" simulate "$WORK/scene.toml" -o "$WORK/unused" --pour-data "$WORK/pour.data" >/dev/null
+val() { sed -n "s/^$1 *= *\([^ #]*\).*/\1/p" "$WORK/scene.toml" | head -1; }
+DT=$(val dt); KN=$(val kn); KT=$(val kt); EN=$(val restitution); MU=$(val friction)
+RHO=$(val density); VC=$(val speed); ALPHA=$(val angle_deg); DEPTH=$(val depth)
+SETTLE=$(val settle_time); TRAVEL=$(val travel)
+NSETTLE=$(awk -v t="$SETTLE" -v dt="$DT" 'BEGIN{printf "%d", t/dt + 0.5}')
+NPLOUGH=$(awk -v s="$TRAVEL" -v v="$VC" -v dt="$DT" 'BEGIN{printf "%d", s/(v*dt) + 0.5}')
+
+RESULTS="$WORK/results"
+: >"$RESULTS"
+# ours: "settling:  grains N, steps S, wall T s, P particle-steps/s"
+run_ours() {
+  local threads=$1 out="$WORK/ours$1"
+  rm -rf "$out"
+  "$BIN" simulate "$WORK/scene.toml" -o "$out" --threads "$threads" >"$WORK/ours.log"
+  for stage in settling ploughing; do
+    awk -v st="$stage" -v th="$threads" '$1 == st":" {
+      gsub(",", ""); printf "builtin %s %s %s %s %s\n", th, st, $3, $5, $7 }' "$WORK/ours.log" >>"$RESULTS"
+  done
+  # the tip for the LIGGGHTS deck: the lowest plough disc of the first frame
+  awk 'NR > 9 && $2 == 2 { if (y == "" || $4 < y) { x = $3; y = $4 } } END { print x, y }' \
+    "$out/dump.0.txt" >"$WORK/tip"
+}
+# LIGGGHTS: "Loop time of T on P procs for S steps with N atoms"
+run_liggghts() {
+  local ranks=$1 tip
+  read -r -a tip <"$WORK/tip"
+  (cd "$WORK" && mpirun --allow-run-as-root -np "$ranks" liggghts -in "$OLDPWD/liggghts_inputs/bench_plough.in" \
+    -var data pour.data -var L "$(val bed_length)" -var dt "$DT" -var kn "$KN" -var kt "$KT" \
+    -var en "$EN" -var mu "$MU" -var rho "$RHO" -var vc "$VC" -var alpha "$ALPHA" \
+    -var nsettle "$NSETTLE" -var nplough "$NPLOUGH" -var tipx "${tip[0]}" -var tipy "${tip[1]}" \
+    -var bladeh "$(awk -v h="$DEPTH" 'BEGIN{print 2*h}')" -var thermo 100000 \
+    -log "$WORK/log.liggghts" >/dev/null)
+  awk -v r="$ranks" '/^Loop time of/ { n++; st = (n == 1) ? "settling" : "ploughing";
+      printf "liggghts %s %s %s %s %s\n", r, st, $12, $9, $4 }' "$WORK/log.liggghts" >>"$RESULTS"
+}
+
+for rep in $(seq "$REPEATS"); do
+  for n in 1 2; do
+    run_ours "$n"
+    run_liggghts "$n"
+  done
+  echo "run $rep of $REPEATS done" >&2
+done
+
+echo "engine   cores stage      grains  steps   seconds  particle-steps/s"
+awk '{ printf "%-8s %5s %-10s %6s %7s %9.2f  %.3e\n", $1, $2, $3, $4, $5, $6, $4 * $5 / $6 }' "$RESULTS"
+echo
+echo "medians over $REPEATS runs:"
+awk '{ k = $1 " " $2 " " $3; r[k] = r[k] " " ($4 * $5 / $6); g[k] = $4 }
+  END {
+    for (k in r) {
+      n = split(r[k], v, " "); asort(v); m = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+      med[k] = m; printf "  %-24s grains %6s  %.3e particle-steps/s\n", k, g[k], m
+    }
+    for (st = 1; st <= 2; st++) {
+      s = (st == 1) ? "settling" : "ploughing"
+      printf "%s: builtin/LIGGGHTS 1 core %.2f, 2 cores %.2f; second core: builtin %.2f, LIGGGHTS %.2f\n", s,
+        med["builtin 1 " s] / med["liggghts 1 " s], med["builtin 2 " s] / med["liggghts 2 " s],
+        med["builtin 2 " s] / med["builtin 1 " s], med["liggghts 2 " s] / med["liggghts 1 " s]
+    }
+  }' "$RESULTS"
