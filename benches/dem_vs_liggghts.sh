@@ -65,11 +65,15 @@ echo "engine   cores stage      grains  steps   seconds  particle-steps/s"
 awk '{ printf "%-8s %5s %-10s %6s %7s %9.2f  %.3e\n", $1, $2, $3, $4, $5, $6, $4 * $5 / $6 }' "$RESULTS"
 echo
 echo "medians over $REPEATS runs:"
-awk '{ k = $1 " " $2 " " $3; r[k] = r[k] " " ($4 * $5 / $6); g[k] = $4 }
+awk 'function median(list,   v, n, i, j, t) {
+    n = split(list, v, " ")
+    for (i = 2; i <= n; i++) for (j = i; j > 1 && v[j - 1] + 0 > v[j] + 0; j--) { t = v[j]; v[j] = v[j - 1]; v[j - 1] = t }
+    return (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+  }
+  { k = $1 " " $2 " " $3; r[k] = r[k] " " ($4 * $5 / $6); g[k] = $4 }
   END {
     for (k in r) {
-      n = split(r[k], v, " "); asort(v); m = (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
-      med[k] = m; printf "  %-24s grains %6s  %.3e particle-steps/s\n", k, g[k], m
+      m = median(r[k]); med[k] = m; printf "  %-24s grains %6s  %.3e particle-steps/s\n", k, g[k], m
     }
     for (st = 1; st <= 2; st++) {
       s = (st == 1) ? "settling" : "ploughing"

@@ -444,7 +444,10 @@ pub fn cache_file(dir: &Path, scene: &Scene) -> PathBuf {
 /// an engine deck (the benchmark against LIGGGHTS).
 pub fn write_lammps_data(scene: &Scene, path: &Path) -> Result<usize, DemError> {
     let grains = pour(scene);
-    let top = grains.iter().map(|b| b.pos[1] + b.radius).fold(0.0, f64::max);
+    let top = grains
+        .iter()
+        .map(|b| b.pos[1] + b.radius)
+        .fold(0.0, f64::max);
     let types = scene.grains.diameters.len() + 1;
     let mut t = format!(
         "espm pour of {} grains (seed {})\n\n{} atoms\n{types} atom types\n\n0 {} xlo xhi\n0 {} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms\n\n",

@@ -30,12 +30,18 @@ pub struct PairConst {
     pub sqrt_meff: f64,
 }
 
-/// The neighbours of one body, found from the cell list, with their carried histories.
-struct Row {
+/// The rows of a run of consecutive bodies, found from the cell list, with their carried
+/// histories.
+#[derive(Default)]
+struct Rows {
+    len: Vec<usize>,
     nbr: Vec<u32>,
     pair: Vec<PairConst>,
     xi: Vec<f64>,
 }
+
+/// Bodies per parallel task of a build.
+const BUILD_CHUNK: usize = 256;
 
 /// A uniform grid of cells over the bodies' bounding box, items sorted by cell (stable).
 struct Cells {
@@ -107,36 +113,44 @@ impl NeighbourList {
         let n = input.pos.len();
         let r_max = input.radius.iter().cloned().fold(0.0, f64::max);
         let cells = Cells::new(input.pos, 2.0 * r_max + input.skin);
-        let rows: Vec<Row> = (0..n)
+        let parts: Vec<Rows> = (0..n.div_ceil(BUILD_CHUNK))
             .into_par_iter()
-            .with_min_len(128)
-            .map(|i| Self::row(i, input, &cells, old))
+            .map(|c| {
+                let range = c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n);
+                let mut rows = Rows::default();
+                rows.nbr.reserve(range.len() * 8);
+                rows.pair.reserve(range.len() * 8);
+                for i in range {
+                    Self::row(i, input, &cells, old, &mut rows);
+                }
+                rows
+            })
             .collect();
+        let total: usize = parts.iter().map(|r| r.nbr.len()).sum();
         let mut list = NeighbourList {
             start: Vec::with_capacity(n + 1),
-            nbr: Vec::with_capacity(rows.iter().map(|r| r.nbr.len()).sum()),
-            pair: Vec::with_capacity(rows.iter().map(|r| r.nbr.len()).sum()),
-            xi: Vec::new(),
+            nbr: Vec::with_capacity(total),
+            pair: Vec::with_capacity(total),
+            xi: Vec::with_capacity(if input.history { total } else { 0 }),
             reference: input.pos.to_vec(),
         };
         list.start.push(0);
-        for row in rows {
-            list.nbr.extend_from_slice(&row.nbr);
-            list.pair.extend_from_slice(&row.pair);
-            list.xi.extend_from_slice(&row.xi);
-            list.start.push(list.nbr.len());
+        for rows in parts {
+            for len in rows.len {
+                list.start
+                    .push(list.start.last().copied().unwrap_or(0) + len);
+            }
+            list.nbr.extend_from_slice(&rows.nbr);
+            list.pair.extend_from_slice(&rows.pair);
+            list.xi.extend_from_slice(&rows.xi);
         }
         list
     }
 
-    fn row(i: usize, input: &BuildInput, cells: &Cells, old: &NeighbourList) -> Row {
+    fn row(i: usize, input: &BuildInput, cells: &Cells, old: &NeighbourList, rows: &mut Rows) {
         let p = input.pos[i];
         let c = cells.coord(&p);
-        let mut row = Row {
-            nbr: Vec::with_capacity(12),
-            pair: Vec::with_capacity(12),
-            xi: Vec::new(),
-        };
+        let first = rows.nbr.len();
         let y0 = c[1].saturating_sub(1);
         let y1 = (c[1] + 1).min(cells.dims[1] - 1);
         let x0 = c[0].saturating_sub(1);
@@ -153,8 +167,8 @@ impl NeighbourList {
                 let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
                 let cut = input.radius[i] + input.radius[k] + input.skin;
                 if dx * dx + dy * dy < cut * cut {
-                    row.nbr.push(k as u32);
-                    row.pair.push(PairConst {
+                    rows.nbr.push(k as u32);
+                    rows.pair.push(PairConst {
                         rs: input.radius[i] + input.radius[k],
                         sqrt_meff: (1.0 / (input.inv_mass[i] + input.inv_mass[k])).sqrt(),
                     });
@@ -162,9 +176,12 @@ impl NeighbourList {
             }
         }
         if input.history {
-            row.xi = row.nbr.iter().map(|&k| old.history(i, k)).collect();
+            for e in first..rows.nbr.len() {
+                let h = old.history(i, rows.nbr[e]);
+                rows.xi.push(h);
+            }
         }
-        row
+        rows.len.push(rows.nbr.len() - first);
     }
 
     /// The tangential history of the pair (i, k), 0 when the pair was not listed.
