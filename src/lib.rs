@@ -15,3 +15,4 @@ pub mod plot;
 pub mod progress;
 pub mod scene;
 pub mod smooth;
+pub mod studies;

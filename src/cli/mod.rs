@@ -6,8 +6,14 @@ pub mod compare;
 pub mod correct;
 pub mod field;
 pub mod pipeline;
+pub mod psi;
+pub mod sensitivity;
 pub mod simulate;
 pub mod spline;
+pub mod study_common;
+pub mod study_knob;
+pub mod sweep;
+pub mod tradeoff;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
 #[derive(Debug, Parser)]
@@ -31,6 +37,18 @@ pub enum Command {
     Compare(compare::Args),
     /// Runs a plough scene with the built-in 2D DEM into a dump directory.
     Simulate(simulate::Args),
+    /// Forces against the ploughing speed (Fig. 17): one built-in DEM run per speed.
+    Sweep(sweep::Args),
+    /// Strain rates along a line for several μ, d or v_c, and e_rel (eq. 4.5; Figs. 10–12).
+    Sensitivity(sensitivity::Args),
+    /// The force for several β on an existing dump directory (Fig. 15).
+    StudyBeta(study_knob::BetaArgs),
+    /// The force for several grid spacings h on an existing dump directory (Appendix A).
+    StudyGrid(study_knob::GridArgs),
+    /// CPU cost against the force's deviation from the finest run.
+    Tradeoff(tradeoff::Args),
+    /// φ set from the direct DEM force (ψ, eq. 6.1) and the kinetics solved again.
+    Psi(psi::Args),
 }
 
 /// Runs the command line's request.
@@ -42,5 +60,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Sweep(a)) => sweep::run(a),
+        Some(Command::Sensitivity(a)) => sensitivity::run(a),
+        Some(Command::StudyBeta(a)) => study_knob::run_beta(a),
+        Some(Command::StudyGrid(a)) => study_knob::run_grid(a),
+        Some(Command::Tradeoff(a)) => tradeoff::run(a),
+        Some(Command::Psi(a)) => psi::run(a),
     }
 }

@@ -1,0 +1,45 @@
+//! `espm-post psi DUMPDIR [--scene FILE] [-o DIR]`: the ψ variant (eq. 6.1): φ set from the
+//! direct DEM force on the plough, the kinetics solved again (see `studies::psi`).
+
+use crate::pipeline::post::Choices;
+use crate::scene::Scene;
+use crate::studies::post::DumpRun;
+use crate::studies::psi::{psi_table, psi_variants};
+use std::path::PathBuf;
+
+/// Arguments of `psi`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Directory of dump files (with the plough's forces).
+    pub dumpdir: PathBuf,
+    /// Scene file [default: DUMPDIR/scene.toml].
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Output directory [default: DUMPDIR/espm]; writes psi.csv.
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
+    /// One time window over the whole run instead of developing-flow windows.
+    #[arg(long)]
+    pub steady: bool,
+}
+
+/// Runs `psi`.
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let scene = Scene::load(&a.scene.unwrap_or_else(|| a.dumpdir.join("scene.toml")))?;
+    let out = a.out.unwrap_or_else(|| a.dumpdir.join("espm"));
+    let run = DumpRun::open(&a.dumpdir, &scene, scene.espm.grid, !a.steady)?;
+    let base = run.solve(&scene, Choices::default())?;
+    let variants = psi_variants(&run, &scene, &base.forces)?;
+    let table = psi_table(&variants);
+    std::fs::create_dir_all(&out)?;
+    let path = out.join("psi.csv");
+    table.write_csv(&path)?;
+    print!("{}", table.to_markdown()?);
+    for v in &variants {
+        for w in &v.warnings {
+            println!("warning ({} = {:.2}°): {w}", v.name, v.phi_deg);
+        }
+    }
+    println!("wrote {}", path.display());
+    Ok(())
+}

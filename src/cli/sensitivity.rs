@@ -1,0 +1,45 @@
+//! `espm-post sensitivity SCENE --vary mu=0.1,0.3,0.5,1 [--line-y Y] [-o DIR]`: the strain
+//! rates along a line for several μ, d scales or v_c, and e_rel (eq. 4.5; Figs. 10–12).
+
+use super::study_common::{RunArgs, load_scene};
+use crate::studies::sensitivity::{SensitivityPlan, parse_vary, sensitivity};
+use std::path::PathBuf;
+
+/// Arguments of `sensitivity`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scene file (scene.toml), or `demo` for the embedded demo scene.
+    pub scene: String,
+    /// NAME=V1,V2,…: `mu` (inter-grain friction), `d` (scale of the grain diameters) or `vc`
+    /// (ploughing speed).
+    #[arg(long)]
+    pub vary: String,
+    /// Height Y of the line the strain rates are compared along [default: 0.9 H].
+    #[arg(long)]
+    pub line_y: Option<f64>,
+    /// Output directory (runs in DIR/runs/LABEL/).
+    #[arg(short = 'o', long = "out", default_value = "sensitivity")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Runs `sensitivity`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (axis, values) = parse_vary(&args.vary)?;
+    let plan = SensitivityPlan {
+        scene: load_scene(&args.scene)?,
+        axis,
+        values,
+        line_y: args.line_y,
+        out: args.out,
+        opts: args.run.options()?,
+    };
+    let result = args.run.install(|| sensitivity(&plan))?;
+    println!("strain rates along Y = {}", result.line_y);
+    print!("{}", result.erel.to_markdown()?);
+    for o in &result.outputs {
+        println!("wrote {}", o.display());
+    }
+    Ok(())
+}

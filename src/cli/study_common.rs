@@ -1,0 +1,51 @@
+//! What the study commands share: the scene argument (a file or `demo`), the engine and
+//! thread options, the worker pool.
+
+use crate::dem::RunOptions;
+use crate::scene::Scene;
+use crate::studies::StudyError;
+use anyhow::Context;
+use std::io::IsTerminal;
+
+/// Options of the DEM runs of a study.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Worker threads (default: the scene's dem.threads; 0 = all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// DEM engine; only `builtin` for now.
+    #[arg(long, default_value = "builtin")]
+    pub engine: String,
+}
+
+impl RunArgs {
+    /// The DEM's run options (progress bars on a terminal); checks the engine.
+    pub fn options(&self) -> Result<RunOptions, StudyError> {
+        if self.engine != "builtin" {
+            return Err(StudyError::Engine(self.engine.clone()));
+        }
+        Ok(RunOptions {
+            progress: std::io::stderr().is_terminal(),
+        })
+    }
+
+    /// Runs `f` on a pool of the requested threads.
+    pub fn install<T: Send>(
+        &self,
+        f: impl FnOnce() -> anyhow::Result<T> + Send,
+    ) -> anyhow::Result<T> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads.unwrap_or(0))
+            .build()
+            .context("starting worker threads")?;
+        pool.install(f)
+    }
+}
+
+/// The scene at `arg`: a file, or `demo` for the embedded demo scene.
+pub fn load_scene(arg: &str) -> anyhow::Result<Scene> {
+    if arg == "demo" {
+        return Ok(crate::dem::demo_scene());
+    }
+    Ok(Scene::load(std::path::Path::new(arg))?)
+}

@@ -1,0 +1,40 @@
+//! `espm-post sweep SCENE --speeds 0.5,1,2,5,10,20 [-o DIR]`: forces against the ploughing
+//! speed (paper Fig. 17), one built-in DEM run per speed (see `studies::sweep`).
+
+use super::study_common::{RunArgs, load_scene};
+use crate::studies::parse_list;
+use crate::studies::sweep::{SweepPlan, sweep};
+use std::path::PathBuf;
+
+/// Arguments of `sweep`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The scene file (scene.toml), or `demo` for the embedded demo scene.
+    pub scene: String,
+    /// Ploughing speeds v_c, comma-separated.
+    #[arg(long, default_value = "0.5,1,2,5,10,20")]
+    pub speeds: String,
+    /// Output directory (runs in DIR/runs/vcV/).
+    #[arg(short = 'o', long = "out", default_value = "sweep")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Runs `sweep`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let plan = SweepPlan {
+        speeds: parse_list("--speeds", &args.speeds)?,
+        scene,
+        out: args.out,
+        opts: args.run.options()?,
+    };
+    let result = args.run.install(|| sweep(&plan))?;
+    print!("{}", result.table.to_markdown()?);
+    println!("√(2gH) = {:.3}", result.v_star);
+    for o in &result.outputs {
+        println!("wrote {}", o.display());
+    }
+    Ok(())
+}

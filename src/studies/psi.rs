@@ -1,0 +1,91 @@
+//! The ψ variant (paper §6.1, eq. 6.1): φ in the rheology (5.3) set from the direct DEM
+//! forces on the plough instead of the bulk friction angle, and the kinetics solved again.
+//!
+//! Eq. 6.1 as printed reads tan ψ = F_N / F_T. The plough–grain friction angle it names is
+//! usually tan δ = F_T / F_N (the reciprocal), and on our runs F_N > F_T, so ψ as printed
+//! exceeds 45°, beyond φ = 42.2° where k = √2 and the pressure ODE (5.6) becomes singular.
+//! Both are solved and reported: `psi` (as printed) and `delta` (the reciprocal), next to the
+//! scene's own φ. Inputs: a binned dump directory with plough forces. Outputs: one
+//! [`PsiVariant`] per angle, and `psi.csv`.
+
+use super::post::{DumpRun, ForceSummary};
+use super::table::{Cell, Table};
+use crate::pipeline::post::Choices;
+use crate::scene::Scene;
+use anyhow::Context;
+
+/// One choice of φ and its forces.
+#[derive(Debug, Clone)]
+pub struct PsiVariant {
+    /// `phi` (the scene's), `psi` (eq. 6.1 as printed) or `delta` (its reciprocal ratio).
+    pub name: &'static str,
+    pub phi_deg: f64,
+    pub forces: ForceSummary,
+    pub warnings: Vec<String>,
+}
+
+/// φ from the scene, ψ and δ from the DEM force of `base`, each solved on `run`.
+pub fn psi_variants(
+    run: &DumpRun,
+    scene: &Scene,
+    base: &ForceSummary,
+) -> anyhow::Result<Vec<PsiVariant>> {
+    let psi = base
+        .psi_eq61_deg()
+        .context("ψ (eq. 6.1) needs the direct DEM force: the dumps carry no plough forces")?;
+    let delta = base.wall_friction_deg().context("no DEM force")?;
+    let mut out = vec![PsiVariant {
+        name: "phi",
+        phi_deg: scene.espm.phi_deg,
+        forces: base.clone(),
+        warnings: Vec::new(),
+    }];
+    for (name, phi) in [("psi", psi), ("delta", delta)] {
+        let mut s = scene.clone();
+        s.espm.phi_deg = phi;
+        let solved = run
+            .solve(&s, Choices::default())
+            .with_context(|| format!("kinetics with φ = {name} = {phi:.2}°"))?;
+        let warnings = solved.json["warnings"]
+            .as_array()
+            .map(|w| {
+                w.iter()
+                    .filter_map(|v| v.as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default();
+        out.push(PsiVariant {
+            name,
+            phi_deg: phi,
+            forces: solved.forces,
+            warnings,
+        });
+    }
+    Ok(out)
+}
+
+/// `psi.csv`: one row per φ.
+pub fn psi_table(variants: &[PsiVariant]) -> Table {
+    let mut t = Table::new(&[
+        "variant", "phi_deg", "espm_fx", "espm_fy", "espm_fn", "espm_ft", "dem_fx", "dem_fy",
+        "dem_fn", "dem_ft", "warnings",
+    ]);
+    for v in variants {
+        let (e, d) = (&v.forces.espm, v.forces.dem.as_ref());
+        let dem = |f: fn(&super::post::Forces) -> f64| Cell::from(d.map(f));
+        t.push(vec![
+            v.name.into(),
+            v.phi_deg.into(),
+            e.fx.mean.into(),
+            e.fy.mean.into(),
+            e.f_n.mean.into(),
+            e.f_t.mean.into(),
+            dem(|f| f.fx.mean),
+            dem(|f| f.fy.mean),
+            dem(|f| f.f_n.mean),
+            dem(|f| f.f_t.mean),
+            v.warnings.len().into(),
+        ]);
+    }
+    t
+}
