@@ -4,9 +4,11 @@
 pub mod atomic_write;
 pub mod cli;
 pub mod corrections;
+pub mod deck;
 pub mod dem;
 pub mod dump;
 pub mod grid;
+pub mod inclined;
 pub mod kinematics;
 pub mod kinetics;
 pub mod output;

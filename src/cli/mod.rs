@@ -4,6 +4,8 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod deck;
+pub mod demo;
 pub mod field;
 pub mod pipeline;
 pub mod psi;
@@ -27,8 +29,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Write a LIGGGHTS/LAMMPS input deck for a scene.
+    Deck(deck::Args),
     /// The kinetics on a velocity field given on the grid (PIV, another code), skipping dumps.
     Field(field::Args),
+    /// The built-in default scene through the built-in DEM and the ESPM pipeline.
+    Demo(demo::Args),
     /// Correct a measured force table for surcharge and side-wall friction (eqs. 6.2–6.5).
     Correct(correct::Args),
     /// R's smooth.spline on a CSV of x, y[, w]: fitted values (and dy/dx) at each x.
@@ -55,7 +61,9 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),
+        Some(Command::Deck(args)) => deck::run(args),
         Some(Command::Correct(a)) => correct::run(a),
+        Some(Command::Demo(a)) => demo::run(a),
         Some(Command::Field(a)) => field::run(a),
         Some(Command::Spline(args)) => spline::run(args),
         Some(Command::Compare(args)) => compare::run(args),

@@ -48,9 +48,19 @@ pub struct Args {
     /// Keep only samples in this region of the plough frame: XMIN,XMAX,YMIN,YMAX.
     #[arg(long, value_delimiter = ',', num_args = 4)]
     pub region: Option<Vec<f64>>,
+    /// Leave out the frames before this time (the run's start-up: settling, the heap growing).
+    #[arg(long)]
+    pub from_time: Option<f64>,
     /// Also write the fields along the row Y as `profile_y{Y}.csv`.
     #[arg(long)]
     pub profile_y: Option<f64>,
+    /// Also compute the force with each open choice moved one at a time (β 0.02/0.1, spar
+    /// none/0.9, h 1.0, first-order edges, flat surface): a table in forces.json and a tornado.
+    #[arg(long)]
+    pub sensitivity: bool,
+    /// Also write field maps (V, D, |D| with the yield boundary, pressure, dilatation).
+    #[arg(long)]
+    pub plots: bool,
 }
 
 impl Args {
@@ -101,9 +111,12 @@ impl Args {
                 },
                 developing: self.developing,
                 region,
+                from_time: self.from_time,
             },
             profile_y: self.profile_y,
             choices: Choices::default(),
+            sensitivity: self.sensitivity,
+            plots: self.plots,
             scene,
         })
     }

@@ -24,6 +24,10 @@ pub struct Plan {
     pub collect: CollectSettings,
     pub profile_y: Option<f64>,
     pub choices: Choices,
+    /// Also run the force with each open choice moved (`forces.json` `sensitivity`, tornado).
+    pub sensitivity: bool,
+    /// Also write field maps (PNG and SVG).
+    pub plots: bool,
 }
 
 /// What a run did, for the printed summary.
@@ -35,6 +39,8 @@ pub struct Report {
     pub time_span: (f64, f64),
     pub samples: u64,
     pub megabytes: f64,
+    /// Wall time of reading, pairing and binning the dumps, and of the whole run.
+    pub collect_seconds: f64,
     pub seconds: f64,
     pub skipped: Vec<String>,
     pub warnings: Vec<String>,
@@ -59,10 +65,11 @@ impl fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "read {:.1} MB in {:.2} s ({:.0} MB/s)",
+            "read {:.1} MB in {:.2} s ({:.0} MB/s); whole run {:.2} s",
             self.megabytes,
-            self.seconds,
-            self.megabytes / self.seconds.max(1e-9)
+            self.collect_seconds,
+            self.megabytes / self.collect_seconds.max(1e-9),
+            self.seconds
         )?;
         for s in &self.skipped {
             writeln!(f, "skipped: {s}")?;
@@ -89,6 +96,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         },
     )?;
     let collected = collect(&series, &plan.scene, &plan.collect)?;
+    let collect_seconds = started.elapsed().as_secs_f64();
     let mut warnings = series.warnings().to_vec();
     warnings.extend(collected.warnings.iter().cloned());
     let mut outputs = write_velocity(plan, &collected)?;
@@ -104,7 +112,17 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
             .collect(),
     };
     let result = solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density)?;
-    let forces = forces_json(&result, &input, &plan.scene, &warnings)?;
+    let mut forces = forces_json(&result, &input, &plan.scene, &warnings)?;
+    if plan.sensitivity {
+        let rho = result.kinetics.last().map_or(f64::NAN, |k| k.rho);
+        let base = super::post::mean_force(&result);
+        let v = super::sensitivity::variants(plan, &series, &input, base, rho);
+        outputs.extend(super::sensitivity::tornado(&plan.out, &v)?);
+        forces["sensitivity"] = serde_json::to_value(v)?;
+    }
+    if plan.plots {
+        outputs.extend(super::plots::field_maps(&plan.out, &result, &plan.scene)?);
+    }
     outputs.extend(write_outputs(
         &plan.out,
         &result,
@@ -112,17 +130,17 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         &plan.scene,
         plan.profile_y,
     )?);
-    let dt = plan.scene.dt;
     Ok(Report {
         frames: collected.frames,
         grains: collected.grains,
         windows: collected.field.windows.len(),
         time_span: (
-            series.timestep(0) as f64 * dt,
-            series.timestep(series.len() - 1) as f64 * dt,
+            collected.plough.first().map_or(0.0, |p| p.t),
+            collected.plough.last().map_or(0.0, |p| p.t),
         ),
         samples: collected.samples,
         megabytes: series.bytes() as f64 / 1e6,
+        collect_seconds,
         seconds: started.elapsed().as_secs_f64(),
         skipped: series.skipped().to_vec(),
         warnings,
