@@ -5,7 +5,7 @@
 use espm::dem::RunOptions;
 use espm::scene::Scene;
 use espm::studies::knobs::{Knob, KnobPlan, knob_study};
-use espm::studies::post::DumpRun;
+use espm::studies::post::{Averaging, DumpRun};
 use espm::studies::psi::psi_variants;
 use espm::studies::sensitivity::{Axis, SensitivityPlan, sensitivity};
 use espm::studies::sweep::{Sweep, SweepPlan, sweep};
@@ -47,6 +47,7 @@ fn the_sweep() -> &'static (PathBuf, Sweep) {
             speeds: vec![10.0, 5.0],
             out: dir.join("out"),
             opts: RunOptions::default(),
+            avg: Averaging::default(),
         };
         let s = sweep(&plan).unwrap();
         (dir, s)
@@ -146,6 +147,7 @@ fn the_second_speed_reuses_the_settled_bed_and_a_rerun_reuses_the_runs() {
         speeds: vec![5.0, 10.0],
         out: dir.join("out"),
         opts: RunOptions::default(),
+        avg: Averaging::default(),
     };
     let again = sweep(&plan).unwrap();
     assert!(again.rows.iter().all(|r| r.run.reused));
@@ -177,7 +179,7 @@ fn beta_and_grid_studies_on_a_dump_directory() {
             scene: scene.clone(),
             knob,
             values: values.clone(),
-            developing: true,
+            avg: Averaging::default(),
             out: out.clone(),
         };
         let study = knob_study(&plan).unwrap();
@@ -197,7 +199,7 @@ fn psi_resolves_the_kinetics_with_phi_from_the_dem_force() {
     let (_, s) = the_sweep();
     let run = &s.rows[1].run;
     let scene = Scene::load(&run.dir.join("scene.toml")).unwrap();
-    let dump = DumpRun::open(&run.dir, &scene, scene.espm.grid, true).unwrap();
+    let dump = DumpRun::open(&run.dir, &scene, scene.espm.grid, &Averaging::default()).unwrap();
     let base = dump.solve(&scene, Default::default()).unwrap();
     let v = psi_variants(&dump, &scene, &base.forces).unwrap();
     let names: Vec<&str> = v.iter().map(|v| v.name).collect();
@@ -221,6 +223,7 @@ fn sensitivity_to_speed_compares_strain_rates_on_a_shared_grid() {
         line_y: None,
         out: out.clone(),
         opts: RunOptions::default(),
+        avg: Averaging::default(),
     };
     let s = sensitivity(&plan).unwrap();
     assert_eq!(s.line_y, 2.5, "0.9 H = 2.7 snapped to the nearest grid row");
@@ -258,6 +261,7 @@ fn tradeoff_measures_cost_and_deviation_from_the_finest_run() {
         grids: vec![1.0],
         out: out.clone(),
         opts: RunOptions::default(),
+        avg: Averaging::default(),
     };
     let t = tradeoff(&plan).unwrap();
     let labels: Vec<&str> = t.rows.iter().map(|r| r.coarse.label.as_str()).collect();

@@ -1,6 +1,7 @@
 //! `espm-post psi DUMPDIR [--scene FILE] [-o DIR]`: the ψ variant (eq. 6.1): φ set from the
 //! direct DEM force on the plough, the kinetics solved again (see `studies::psi`).
 
+use super::study_common::AveragingArgs;
 use crate::pipeline::post::Choices;
 use crate::scene::Scene;
 use crate::studies::post::DumpRun;
@@ -21,13 +22,20 @@ pub struct Args {
     /// One time window over the whole run instead of developing-flow windows.
     #[arg(long)]
     pub steady: bool,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
 }
 
 /// Runs `psi`.
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scene = Scene::load(&a.scene.unwrap_or_else(|| a.dumpdir.join("scene.toml")))?;
     let out = a.out.unwrap_or_else(|| a.dumpdir.join("espm"));
-    let run = DumpRun::open(&a.dumpdir, &scene, scene.espm.grid, !a.steady)?;
+    let run = DumpRun::open(
+        &a.dumpdir,
+        &scene,
+        scene.espm.grid,
+        &a.averaging.averaging(a.steady),
+    )?;
     let base = run.solve(&scene, Choices::default())?;
     let variants = psi_variants(&run, &scene, &base.forces)?;
     let table = psi_table(&variants);

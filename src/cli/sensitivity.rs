@@ -1,7 +1,7 @@
 //! `espm-post sensitivity SCENE --vary mu=0.1,0.3,0.5,1 [--line-y Y] [-o DIR]`: the strain
 //! rates along a line for several μ, d scales or v_c, and e_rel (eq. 4.5; Figs. 10–12).
 
-use super::study_common::{RunArgs, load_scene};
+use super::study_common::{AveragingArgs, RunArgs, load_scene};
 use crate::studies::sensitivity::{SensitivityPlan, parse_vary, sensitivity};
 use std::path::PathBuf;
 
@@ -22,6 +22,8 @@ pub struct Args {
     pub out: PathBuf,
     #[command(flatten)]
     pub run: RunArgs,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
 }
 
 /// Runs `sensitivity`.
@@ -34,6 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         line_y: args.line_y,
         out: args.out,
         opts: args.run.options()?,
+        avg: args.averaging.averaging(false),
     };
     let result = args.run.install(|| sensitivity(&plan))?;
     println!("strain rates along Y = {}", result.line_y);

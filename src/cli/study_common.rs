@@ -4,6 +4,7 @@
 use crate::dem::RunOptions;
 use crate::scene::Scene;
 use crate::studies::StudyError;
+use crate::studies::post::Averaging;
 use anyhow::Context;
 use std::io::IsTerminal;
 
@@ -39,6 +40,25 @@ impl RunArgs {
             .build()
             .context("starting worker threads")?;
         pool.install(f)
+    }
+}
+
+/// Which frames a study averages.
+#[derive(Debug, Clone, clap::Args)]
+pub struct AveragingArgs {
+    /// Plough travel left out at the start of each run (the heap's growth) [default: all but
+    /// the last two windows of 15 large diameters each].
+    #[arg(long)]
+    pub start_up: Option<f64>,
+}
+
+impl AveragingArgs {
+    /// The averaging, with developing-flow windows unless `steady`.
+    pub fn averaging(&self, steady: bool) -> Averaging {
+        Averaging {
+            developing: !steady,
+            start_up: self.start_up,
+        }
     }
 }
 

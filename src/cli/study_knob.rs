@@ -2,6 +2,7 @@
 //! --grids 0.25,0.5,1`: the force against β (Fig. 15) or the grid spacing h (Appendix A),
 //! post-processing an existing dump directory again (see `studies::knobs`).
 
+use super::study_common::AveragingArgs;
 use crate::scene::Scene;
 use crate::studies::knobs::{Knob, KnobPlan, knob_study};
 use crate::studies::parse_list;
@@ -43,6 +44,8 @@ pub struct Common {
     /// One time window over the whole run instead of developing-flow windows.
     #[arg(long)]
     pub steady: bool,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
 }
 
 /// Runs `study-beta`.
@@ -65,7 +68,7 @@ fn run(dir: PathBuf, c: Common, knob: Knob, values: Vec<f64>) -> anyhow::Result<
         scene,
         knob,
         values,
-        developing: !c.steady,
+        avg: c.averaging.averaging(c.steady),
     };
     let study = knob_study(&plan)?;
     print!("{}", study.table.to_markdown()?);

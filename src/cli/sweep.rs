@@ -1,7 +1,7 @@
 //! `espm-post sweep SCENE --speeds 0.5,1,2,5,10,20 [-o DIR]`: forces against the ploughing
 //! speed (paper Fig. 17), one built-in DEM run per speed (see `studies::sweep`).
 
-use super::study_common::{RunArgs, load_scene};
+use super::study_common::{AveragingArgs, RunArgs, load_scene};
 use crate::studies::parse_list;
 use crate::studies::sweep::{SweepPlan, sweep};
 use std::path::PathBuf;
@@ -19,6 +19,8 @@ pub struct Args {
     pub out: PathBuf,
     #[command(flatten)]
     pub run: RunArgs,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
 }
 
 /// Runs `sweep`.
@@ -29,6 +31,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scene,
         out: args.out,
         opts: args.run.options()?,
+        avg: args.averaging.averaging(false),
     };
     let result = args.run.install(|| sweep(&plan))?;
     print!("{}", result.table.to_markdown()?);

@@ -1,7 +1,7 @@
 //! `espm-post tradeoff SCENE [-o DIR]`: CPU cost against the force's deviation from the finest
 //! run, over grain size, travel, frames and grid (see `studies::tradeoff`).
 
-use super::study_common::{RunArgs, load_scene};
+use super::study_common::{AveragingArgs, RunArgs, load_scene};
 use crate::studies::parse_list;
 use crate::studies::tradeoff::{TradeoffPlan, tradeoff};
 use std::path::PathBuf;
@@ -28,6 +28,8 @@ pub struct Args {
     pub out: PathBuf,
     #[command(flatten)]
     pub run: RunArgs,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
 }
 
 fn list(what: &str, text: &str) -> anyhow::Result<Vec<f64>> {
@@ -47,6 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grids: list("--grids", &args.grids)?,
         out: args.out,
         opts: args.run.options()?,
+        avg: args.averaging.averaging(false),
     };
     let result = args.run.install(|| tradeoff(&plan))?;
     print!("{}\n{}", result.table.to_markdown()?, result.answer);

@@ -8,7 +8,7 @@
 //! scene's own setting), and `study_beta.png`/`.svg` or `study_grid.png`/`.svg` (F_x and F_y
 //! against the knob, the DEM force as a reference).
 
-use super::post::{DumpRun, ForceSummary};
+use super::post::{Averaging, DumpRun, ForceSummary};
 use super::sweep::units_of;
 use super::table::{Cell, Table};
 use crate::pipeline::post::Choices;
@@ -42,7 +42,7 @@ pub struct KnobPlan {
     pub scene: Scene,
     pub knob: Knob,
     pub values: Vec<f64>,
-    pub developing: bool,
+    pub avg: Averaging,
     pub out: PathBuf,
 }
 
@@ -62,12 +62,7 @@ pub fn knob_study(plan: &KnobPlan) -> anyhow::Result<KnobStudy> {
     values.dedup();
     let forces = match plan.knob {
         Knob::Beta => {
-            let run = DumpRun::open(
-                &plan.dir,
-                &plan.scene,
-                plan.scene.espm.grid,
-                plan.developing,
-            )?;
+            let run = DumpRun::open(&plan.dir, &plan.scene, plan.scene.espm.grid, &plan.avg)?;
             values
                 .iter()
                 .map(|&b| {
@@ -87,7 +82,7 @@ pub fn knob_study(plan: &KnobPlan) -> anyhow::Result<KnobStudy> {
                 let mut s = plan.scene.clone();
                 s.espm.grid = h;
                 check(&s)?;
-                let run = DumpRun::open(&plan.dir, &s, h, plan.developing)?;
+                let run = DumpRun::open(&plan.dir, &s, h, &plan.avg)?;
                 Ok(run
                     .solve(&s, Choices::default())
                     .with_context(|| format!("h = {h}"))?

@@ -1,8 +1,12 @@
 //! One dump directory binned once and solved for several settings (β, φ, choices), with its
 //! forces summarised for the studies' tables.
 //!
-//! Inputs: a dump directory, its scene, the grid spacing h and whether the flow is developing
-//! (time windows of 15 large diameters of travel, DESIGN §4.2). Outputs: a [`Solved`] per
+//! Inputs: a dump directory, its scene, the grid spacing h and the [`Averaging`]: developing
+//! flow (time windows of 15 large diameters of travel, DESIGN §4.2) or one window, after a
+//! start-up left out (the heap in front of the plough grows over the first ~20 units of the
+//! demo's travel). By default the start-up is all but the last two windows, 30 large
+//! diameters of travel (less one dump interval, so that both windows fit), or nothing when
+//! the travel is shorter. Outputs: a [`Solved`] per
 //! setting: the pipeline's [`PostResult`], the `forces.json` content and a [`ForceSummary`]:
 //! per component the mean over time windows and their standard deviation ("spread"), for
 //! ESPM and for the direct DEM force (the mean over each window's frames of Σ f over the
@@ -99,6 +103,40 @@ impl ForceSummary {
     }
 }
 
+/// Which frames are averaged, and in how many windows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Averaging {
+    /// Developing-flow windows (15 large diameters of travel each) instead of one.
+    pub developing: bool,
+    /// Plough travel left out at the start; `None`: all but the last two windows.
+    pub start_up: Option<f64>,
+}
+
+impl Default for Averaging {
+    fn default() -> Self {
+        Averaging {
+            developing: true,
+            start_up: None,
+        }
+    }
+}
+
+impl Averaging {
+    /// The travel left out at the start of a run of `scene`.
+    pub fn start_up_travel(&self, scene: &Scene) -> f64 {
+        self.start_up.unwrap_or_else(|| {
+            let frame = scene.plough.speed * scene.dt * scene.dem.dump_every as f64;
+            (scene.dem.travel - 30.0 * scene.large_diameter() - frame).max(0.0)
+        })
+    }
+
+    /// The time from which frames are averaged (`None`: from the first).
+    pub fn from_time(&self, scene: &Scene) -> Option<f64> {
+        let t = self.start_up_travel(scene) / scene.plough.speed;
+        (t > 0.0).then_some(t)
+    }
+}
+
 /// A dump directory binned on one grid.
 pub struct DumpRun {
     pub dir: PathBuf,
@@ -133,14 +171,15 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
 
 impl DumpRun {
     /// Reads and bins the dumps of `dir` on a grid of spacing `h`.
-    pub fn open(dir: &Path, scene: &Scene, h: f64, developing: bool) -> anyhow::Result<DumpRun> {
+    pub fn open(dir: &Path, scene: &Scene, h: f64, avg: &Averaging) -> anyhow::Result<DumpRun> {
         let (out, cost) = measure(|| -> anyhow::Result<_> {
             let series = DumpSeries::open(dir, None, ReadOptions::default())?;
             let cs = CollectSettings {
                 h,
                 source: VelocitySource::Displacement,
-                developing,
+                developing: avg.developing,
                 region: None,
+                from_time: avg.from_time(scene),
             };
             let collected = collect(&series, scene, &cs)?;
             let mut warnings = series.warnings().to_vec();
@@ -233,6 +272,25 @@ mod tests {
         // tan ψ = 3 / 2 and its reciprocal
         assert!((s.psi_eq61_deg().unwrap() - 1.5f64.atan().to_degrees()).abs() < 1e-12);
         assert!((s.psi_eq61_deg().unwrap() + s.wall_friction_deg().unwrap() - 90.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_default_start_up_leaves_two_windows_of_the_demo() {
+        let s = crate::dem::demo_scene();
+        let a = Averaging::default();
+        // 40 − 30 × 0.67 − 0.2 = 19.7 of travel, at v_c = 10
+        assert!((a.start_up_travel(&s) - 19.7).abs() < 1e-9);
+        let t0 = a.from_time(&s).unwrap();
+        let windows = crate::grid::bin::Windows::developing(t0, 4.0, 15.0 * 0.67 / 10.0);
+        assert_eq!(windows.count, 2);
+        let mut short = s.clone();
+        short.dem.travel = 15.0;
+        assert_eq!(a.from_time(&short), None);
+        let given = Averaging {
+            developing: true,
+            start_up: Some(5.0),
+        };
+        assert_eq!(given.from_time(&s), Some(0.5));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! `sensitivity_dxx|dxy|dyy.png/.svg` (each run's profile and the mean ± spread) and
 //! `sensitivity_erel.png/.svg`.
 
-use super::post::{DumpRun, Stat};
+use super::post::{Averaging, DumpRun, Stat};
 use super::runs::{announce, ensure_run, run_dir};
 use super::sweep::units_of;
 use super::table::Table;
@@ -86,6 +86,7 @@ pub struct SensitivityPlan {
     pub line_y: Option<f64>,
     pub out: PathBuf,
     pub opts: RunOptions,
+    pub avg: Averaging,
 }
 
 /// D of one run on the shared grid (row-major, `None` where invalid).
@@ -202,7 +203,7 @@ pub fn sensitivity(plan: &SensitivityPlan) -> anyhow::Result<Sensitivity> {
         announce(&plan.opts, k, values.len(), &label);
         let dir = run_dir(&plan.out, &label);
         ensure_run(&label, &scene, &dir, &plan.opts)?;
-        let dump = DumpRun::open(&dir, &scene, plan.scene.espm.grid, true)?;
+        let dump = DumpRun::open(&dir, &scene, plan.scene.espm.grid, &plan.avg)?;
         let solved = dump.solve(&scene, Choices::default())?;
         solved.write(&dir.join("espm"), &scene)?;
         let kin = solved

@@ -10,7 +10,7 @@
 //! v_c = √(2gH) marked, §6.1.1). [`slope_change`] measures the slope of a force below and
 //! above that speed.
 
-use super::post::{DumpRun, Forces};
+use super::post::{Averaging, DumpRun, Forces};
 use super::psi::{PsiVariant, psi_variants};
 use super::runs::{RunRecord, announce, ensure_run, run_dir};
 use super::table::{Cell, Table};
@@ -30,6 +30,7 @@ pub struct SweepPlan {
     pub speeds: Vec<f64>,
     pub out: PathBuf,
     pub opts: RunOptions,
+    pub avg: Averaging,
 }
 
 /// One speed of the sweep.
@@ -72,7 +73,7 @@ pub fn sweep(plan: &SweepPlan) -> anyhow::Result<Sweep> {
         announce(&plan.opts, k, speeds.len(), &format!("v_c = {}", short(v)));
         let dir = run_dir(&plan.out, &label);
         let run = ensure_run(&label, &scene, &dir, &plan.opts)?;
-        let dump = DumpRun::open(&dir, &scene, scene.espm.grid, true)?;
+        let dump = DumpRun::open(&dir, &scene, scene.espm.grid, &plan.avg)?;
         let solved = dump.solve(&scene, Choices::default())?;
         solved.write(&dir.join("espm"), &scene)?;
         let variants = psi_variants(&dump, &scene, &solved.forces)?;

@@ -22,7 +22,7 @@
 //! CPU seconds).
 
 use super::cpu::Cost;
-use super::post::{DumpRun, ForceSummary};
+use super::post::{Averaging, DumpRun, ForceSummary};
 use super::runs::{RunRecord, announce, ensure_run, run_dir};
 use super::table::{Cell, Table};
 use super::variant::{Variant, vary};
@@ -46,6 +46,7 @@ pub struct TradeoffPlan {
     pub grids: Vec<f64>,
     pub out: PathBuf,
     pub opts: RunOptions,
+    pub avg: Averaging,
 }
 
 /// One coarseness: a DEM variant and the grid it is post-processed on.
@@ -188,7 +189,7 @@ pub fn tradeoff(plan: &TradeoffPlan) -> anyhow::Result<Tradeoff> {
         if run.settled && c.dumps_of.is_none() {
             settled.insert(key.clone(), run.settle_cpu);
         }
-        let dump = DumpRun::open(&dir, &post_scene, c.grid, true)?;
+        let dump = DumpRun::open(&dir, &post_scene, c.grid, &plan.avg)?;
         let solved = dump.solve(&post_scene, Choices::default())?;
         let plough_cpu = if c.dumps_of.is_some() {
             0.0
@@ -385,6 +386,7 @@ mod tests {
             grids: vec![1.0, 0.5],
             out: "x".into(),
             opts: RunOptions::default(),
+            avg: Averaging::default(),
         };
         let set = coarse_set(&plan).unwrap();
         let labels: Vec<&str> = set.iter().map(|c| c.label.as_str()).collect();
