@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 pub mod compare;
 pub mod correct;
+pub mod crosscheck;
 pub mod deck;
 pub mod demo;
 pub mod field;
@@ -41,7 +42,7 @@ pub enum Command {
     Spline(spline::Args),
     /// e_rel (eq. 4.5) between the fields of runs on one grid.
     Compare(compare::Args),
-    /// Runs a plough scene with the built-in 2D DEM into a dump directory.
+    /// Runs a plough scene with the built-in 2D DEM (or LIGGGHTS/LAMMPS) into a dump directory.
     Simulate(simulate::Args),
     /// Forces against the ploughing speed (Fig. 17): one built-in DEM run per speed.
     Sweep(sweep::Args),
@@ -55,6 +56,8 @@ pub enum Command {
     Tradeoff(tradeoff::Args),
     /// φ set from the direct DEM force (ψ, eq. 6.1) and the kinetics solved again.
     Psi(psi::Args),
+    /// One scene on the built-in DEM and on LIGGGHTS, ESPM on both: e_rel of D and the forces.
+    Crosscheck(crosscheck::Args),
 }
 
 /// Runs the command line's request.
@@ -74,5 +77,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::StudyGrid(a)) => study_knob::run_grid(a),
         Some(Command::Tradeoff(a)) => tradeoff::run(a),
         Some(Command::Psi(a)) => psi::run(a),
+        Some(Command::Crosscheck(args)) => crosscheck::run(args),
     }
 }
