@@ -23,13 +23,13 @@ pub struct Args {
     /// DEM engine: `builtin`, `liggghts` or `lammps`.
     #[arg(long, default_value = "builtin")]
     pub engine: String,
+    /// MPI ranks for liggghts/lammps (`mpirun -np N` when N > 1; per-rank dumps).
+    #[arg(long, default_value_t = 1)]
+    pub np: usize,
     /// Only write the initial pour as a LAMMPS data file (atom_style granular) to FILE, and
     /// exit: the same grains for an engine deck.
     #[arg(long, value_name = "FILE")]
     pub pour_data: Option<PathBuf>,
-    /// MPI ranks for liggghts/lammps (`mpirun -np N` when N > 1; per-rank dumps).
-    #[arg(long, default_value_t = 1)]
-    pub np: usize,
 }
 
 /// Runs `simulate`.
@@ -47,6 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let n = crate::dem::bed::write_lammps_data(&scene, path)?;
         println!("{n} grains written to {}", path.display());
         return Ok(());
+    }
     if let Some(engine) = engine {
         return run_on_engine(&scene, &args, engine);
     }
