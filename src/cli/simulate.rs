@@ -26,6 +26,10 @@ pub struct Args {
     /// MPI ranks for liggghts/lammps (`mpirun -np N` when N > 1; per-rank dumps).
     #[arg(long, default_value_t = 1)]
     pub np: usize,
+    /// Only write the initial pour as a LAMMPS data file (atom_style granular) to FILE, and
+    /// exit: the same grains for an engine deck.
+    #[arg(long, value_name = "FILE")]
+    pub pour_data: Option<PathBuf>,
 }
 
 /// Runs `simulate`.
@@ -39,6 +43,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let scene = crate::scene::Scene::load(&args.scene)?;
+    if let Some(path) = &args.pour_data {
+        let n = crate::dem::bed::write_lammps_data(&scene, path)?;
+        println!("{n} grains written to {}", path.display());
+        return Ok(());
+    }
     if let Some(engine) = engine {
         return run_on_engine(&scene, &args, engine);
     }
