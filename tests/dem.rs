@@ -259,7 +259,7 @@ settle_time = 8.0
 }
 
 #[test]
-fn simulate_refuses_other_engines() {
+fn simulate_refuses_unknown_engines() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_espm-post"))
         .args([
             "simulate",
@@ -267,7 +267,7 @@ fn simulate_refuses_other_engines() {
             "-o",
             "nowhere",
             "--engine",
-            "liggghts",
+            "yade",
         ])
         .output()
         .unwrap();
