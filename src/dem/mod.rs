@@ -106,7 +106,10 @@ pub struct DemSettings {
     /// Verlet skin in units of the smallest grain diameter.
     #[serde(default = "defaults::skin")]
     pub skin: f64,
-    /// Let grains at rest sleep (not integrated until touched by a moving body).
+    /// Let grains at rest sleep (not integrated until touched by a moving body). Measured on
+    /// the demo scene (1 thread, CPU time): settling 25.2 s → 14.2 s, ploughing the same bed
+    /// 11.7 s → 10.4 s; the mean plough force over the 200 frames moved from F_x = −1392 ± 196
+    /// to −1572 ± 195 (standard errors of the instantaneous frame values): no significant change.
     #[serde(default)]
     pub sleep: bool,
     /// Sleep threshold speed, in units of √(g d_large).
