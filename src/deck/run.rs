@@ -277,15 +277,17 @@ pub fn run_engine(deck_dir: &Path, engine: Engine, np: usize) -> Result<EngineRu
     let stderr = child.stderr.take().expect("stderr is piped");
     let err_thread = std::thread::spawn(move || {
         BufReader::new(stderr)
-            .lines()
+            .split(b'\n')
             .map_while(Result::ok)
+            .map(|l| lossy_line(&l))
             .collect::<Vec<String>>()
     });
     let bar = crate::progress::bar(manifest.total_steps, engine.binary());
     let mut scan = LogScan::default();
     let stdout = child.stdout.take().expect("stdout is piped");
-    for line in BufReader::new(stdout).lines() {
-        let line = line.map_err(io(&screen_path))?;
+    // An aborting engine may print bytes that are not UTF-8: keep the line, mark the bytes.
+    for line in BufReader::new(stdout).split(b'\n') {
+        let line = lossy_line(&line.map_err(io(&screen_path))?);
         writeln!(screen, "{line}").map_err(io(&screen_path))?;
         scan.feed(&line);
         bar.set_position(scan.done.min(manifest.total_steps));
@@ -315,6 +317,13 @@ pub fn run_engine(deck_dir: &Path, engine: Engine, np: usize) -> Result<EngineRu
             engine,
             screen: screen_path,
         })
+}
+
+/// A line of engine output as text (invalid UTF-8 replaced), without its `\r`.
+fn lossy_line(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
+        .trim_end_matches('\r')
+        .to_string()
 }
 
 #[cfg(test)]

@@ -347,27 +347,29 @@ fn place_plough(
     types: &AtomTypes,
 ) {
     let p = &scene.plough;
-    let g = &scene.grains;
-    let area = if derived.slab {
-        format!("{}*{}", num(layout.length), num(p.width))
-    } else {
-        num(layout.length)
-    };
+    let vertical = if derived.slab { "z" } else { "y" };
     let _ = writeln!(
         out,
         "# The plough: discs of diameter {} at spacing {} from the tip back along the face\n\
-         # (alpha = {} deg), the tip {} below the surface Sum(m) / (rho phi L) with phi = {}\n\
-         # (tip: a constant, taken now, before grains under the blade are deleted).\n\
-         variable        surface equal mass(grains)/({}*{}*{area})\n\
+         # (alpha = {} deg), the tip {} below the settled surface. The surface is measured from\n\
+         # the grains, whatever their packing: twice the height of the centre of mass of the\n\
+         # grains in the middle 80% of the container (the solid of a uniformly packed bed has\n\
+         # its centroid at half its height; the built-in DEM's solid-fraction estimate agrees\n\
+         # to about a grain radius). The tip is a constant, taken now, before grains under the\n\
+         # blade are deleted.\n\
+         region          bulk block {} {} INF INF INF INF units box\n\
+         group           bulk region bulk\n\
+         variable        surface equal 2*xcm(bulk,{vertical})\n\
          variable        tip_now equal v_surface-{}\n\
-         variable        tip equal ${{tip_now}}",
+         variable        tip equal ${{tip_now}}\n\
+         print           \"espm: bed surface ${{surface}}, tip ${{tip}}\"\n\
+         group           bulk delete",
         num(derived.disc_diameter),
         num(derived.disc_spacing),
         num(p.angle_deg),
         num(p.depth),
-        num(derived.solid_fraction),
-        num(g.density),
-        num(derived.solid_fraction),
+        num(0.1 * layout.length),
+        num(0.9 * layout.length),
         num(p.depth),
     );
     // The mesh model keeps only a marker at the tip; the plate does the ploughing.
@@ -393,7 +395,7 @@ fn place_plough(
         }
     }
     let disc_mass = PLOUGH_MASS_RATIO
-        * super::contact::grain_mass(g.density, scene.large_diameter(), derived.slab);
+        * super::contact::grain_mass(scene.grains.density, scene.large_diameter(), derived.slab);
     let disc_density =
         disc_mass / super::contact::grain_mass(1.0, derived.disc_diameter, derived.slab);
     let shift = if derived.slab {
