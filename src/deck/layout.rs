@@ -12,8 +12,9 @@
 //! built-in DEM's pour (bed_length · bed_height · φ / v̄, φ = 0.82 for discs, 0.60 for
 //! spheres, v̄ the mean grain area or volume): fill = bed_height · φ · a^D / v̄. Since that
 //! lattice starts higher than a packed bed, the deck settles for `settle_time` plus the time
-//! to fall from the top of the fill, √(2 fill / g). After settling, the deck puts the surface at
-//! Σm / (ρ φ L [W]) and the tip `plough.depth` below it.
+//! to fall from the top of the fill, √(2 fill / g). After settling, the deck measures the
+//! surface as twice the height of the grains' centre of mass (middle 80% of the container) and
+//! puts the tip `plough.depth` below it.
 //! The blade (paper Fig. 3, as the built-in DEM builds it): discs of diameter d_max/2 at spacing
 //! d_max/4 from the tip back along t̂ = (−cos α, sin α) (DESIGN §3), up to `blade_height` above
 //! the tip (default 2 `plough.depth`); the tip starts at `start_x` (default: the blade's top
@@ -23,8 +24,8 @@ use super::DeckError;
 use super::contact::grain_mass;
 use crate::scene::{Plane, Scene};
 
-/// Settled solid fraction assumed for the grain count and for placing the plough: discs (2D,
-/// as the built-in DEM) and spheres (slab).
+/// Settled solid fraction assumed for the grain count: discs (2D, as the built-in DEM) and
+/// spheres (slab).
 pub const SOLID_FRACTION_2D: f64 = 0.82;
 pub const SOLID_FRACTION_3D: f64 = 0.60;
 /// Lattice spacing of the pour, in units of d_max.
@@ -200,7 +201,7 @@ pub struct Derived {
     pub fill_height: f64,
     /// Box height (the box grows further with `fm`).
     pub box_height: f64,
-    /// Solid fraction assumed to place the plough.
+    /// Solid fraction assumed for the grain count.
     pub solid_fraction: f64,
     /// Diameter of the blade's discs and their spacing along the face.
     pub disc_diameter: f64,
