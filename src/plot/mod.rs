@@ -270,6 +270,9 @@ impl Figure for TornadoFigure<'_> {
 pub fn scatter(stem: &Path, labels: &Labels, series: &[Labelled]) -> anyhow::Result<Vec<PathBuf>> {
     let xs = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
     let ys = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.1)));
+    // room on the right and at the top for the points' labels
+    let xs = (xs.0, xs.1 + 0.15 * (xs.1 - xs.0));
+    let ys = (ys.0, ys.1 + 0.05 * (ys.1 - ys.0));
     render(
         stem,
         &ScatterFigure {
@@ -325,12 +328,10 @@ impl Figure for ScatterFigure<'_> {
                 )?
                 .label(name)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            // labels beside their markers (8 px right, 16 px up), not on them
             chart.draw_series(pts.iter().map(|p| {
-                Text::new(
-                    p.2.clone(),
-                    (p.0, p.1),
-                    (FONT, 13).into_font().color(&colour),
-                )
+                EmptyElement::at((p.0, p.1))
+                    + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
             }))?;
         }
         chart

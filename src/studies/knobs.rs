@@ -199,7 +199,7 @@ fn plot(
         title: title.to_string(),
         x,
         y: format!(
-            "force per unit width ({}); bars: spread over windows",
+            "force per unit width ({}) ± spread over windows",
             units.force
         ),
     };

@@ -268,12 +268,12 @@ fn plot(
     let units = units_of(scene);
     let labels = Labels {
         title: format!(
-            "Force of the grains on the plough against speed (α = {}°, H = {}, φ = {}°, μ = {})",
+            "Plough force against speed (α = {}°, H = {}, φ = {}°, μ = {})",
             scene.plough.angle_deg, scene.plough.depth, scene.espm.phi_deg, scene.grains.friction
         ),
         x: format!("ploughing speed v_c ({})", units.speed),
         y: format!(
-            "force per unit width ({}); error bars: spread over time windows",
+            "force per unit width ({}) ± spread over windows",
             units.force
         ),
     };
@@ -299,7 +299,7 @@ pub fn units_of(scene: &Scene) -> Units {
         },
         _ => Units {
             speed: "LJ units, g = 1",
-            force: "LJ units, g = 1",
+            force: "LJ units",
             length: "LJ units",
             rate: "LJ units",
         },
