@@ -152,15 +152,13 @@ fn the_second_speed_reuses_the_settled_bed_and_a_rerun_reuses_the_runs() {
     let again = sweep(&plan).unwrap();
     assert!(again.rows.iter().all(|r| r.run.reused));
     // a rerun from the same dumps gives the same forces (only the measured costs differ)
-    for c in [
-        "espm_fx",
-        "espm_fy",
-        "dem_fx",
-        "psi_deg",
-        "espm_psi_fx",
-        "dem_cpu_s",
-    ] {
+    for c in ["espm_fx", "espm_fy", "dem_fx", "psi_deg", "espm_psi_fx"] {
         assert_eq!(again.table.column(c), s.table.column(c), "{c}");
+    }
+    // the recorded DEM cost is read back from run.json (to JSON's float precision)
+    let cost = |t: &espm::studies::table::Table| t.column("dem_cpu_s").unwrap();
+    for (a, b) in cost(&again.table).iter().zip(cost(&s.table)) {
+        assert!((a.unwrap() - b.unwrap()).abs() < 1e-9);
     }
 }
 
@@ -294,6 +292,9 @@ fn tradeoff_measures_cost_and_deviation_from_the_finest_run() {
     assert!(out.join("beds").is_dir());
     assert!(t.rows.iter().all(|r| r.settle_cpu > 0.0));
     assert!(t.answer.contains("ESPM") && t.answer.contains("DEM"));
+    // the grid variant's DEM force is the reference's: never the DEM answer
+    let dem_line = t.answer.lines().find(|l| l.starts_with("- DEM")).unwrap();
+    assert!(!dem_line.contains("grid"), "{dem_line}");
     assert_plot(&out.join("tradeoff"));
 }
 

@@ -178,14 +178,45 @@ impl Figure for LineFigure<'_> {
                 }))?;
             }
         }
+        let points = series.iter().flat_map(|s| s.points.iter().copied());
         chart
             .configure_series_labels()
+            .position(legend_corner(points, xs, ys))
             .label_font((FONT, 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()?;
         Ok(())
     }
+}
+
+/// The corner of the plot area holding the fewest points (the outer 40% × 40% of each
+/// side), where the legend hides the least; ties go to the upper right.
+fn legend_corner(
+    points: impl Iterator<Item = (f64, f64)>,
+    xs: (f64, f64),
+    ys: (f64, f64),
+) -> SeriesLabelPosition {
+    let mut count = [0usize; 4]; // upper right, upper left, lower right, lower left
+    for (x, y) in points {
+        let fx = (x - xs.0) / (xs.1 - xs.0);
+        let fy = (y - ys.0) / (ys.1 - ys.0);
+        let (right, left, up, low) = (fx > 0.6, fx < 0.4, fy > 0.6, fy < 0.4);
+        for (k, inside) in [right && up, left && up, right && low, left && low]
+            .into_iter()
+            .enumerate()
+        {
+            count[k] += inside as usize;
+        }
+    }
+    let best = (0..4).min_by_key(|&k| count[k]).unwrap_or(0);
+    [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::LowerLeft,
+    ][best]
+        .clone()
 }
 
 /// A tornado chart: per knob, the relative change of a result (in %) when the knob moves to
@@ -353,6 +384,24 @@ fn cell(grid: &Grid, ix: usize, iy: usize) -> [(f64, f64); 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_legend_goes_where_the_points_are_not() {
+        // one series along the top, one falling to the lower right (as in the sweep)
+        let falling = [
+            (0.0, 10.0),
+            (1.0, 9.5),
+            (2.0, 9.0),
+            (3.0, 10.0),
+            (3.0, 0.0),
+            (2.0, 4.0),
+        ];
+        let pos = legend_corner(falling.into_iter(), (0.0, 3.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::LowerLeft), "{pos:?}");
+        let rising = falling.map(|(x, y)| (x, 10.0 - y));
+        let pos = legend_corner(rising.into_iter(), (0.0, 3.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::UpperLeft), "{pos:?}");
+    }
 
     #[test]
     fn line_chart_writes_png_and_svg() {

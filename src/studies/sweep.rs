@@ -5,7 +5,10 @@
 //!
 //! Outputs in OUT: `sweep.csv` (one row per speed: ESPM and DEM F_x, F_y, F_N, F_T, each the
 //! mean over time windows with their standard deviation as `_spread`; ψ and δ of eq. 6.1 and
-//! the ESPM forces with φ = ψ and φ = δ; the run's CPU seconds), `sweep.md`, and
+//! the ESPM forces with φ = ψ and φ = δ, left empty where that angle exceeds 42.2° (k > √2:
+//! the rheology turns tensile and the pressure ODE singular), the number of the kinetics'
+//! warnings with φ = δ; the run's CPU seconds),
+//! `sweep.md`, and
 //! `sweep.png`/`.svg` (F_x and F_y against v_c, error bars the spread over windows, with
 //! v_c = √(2gH) marked, §6.1.1). [`slope_change`] measures the slope of a force below and
 //! above that speed.
@@ -18,6 +21,7 @@ use super::variant::{Variant, vary};
 use super::{StudyError, short};
 use crate::atomic_write::write_atomic;
 use crate::dem::RunOptions;
+use crate::kinetics::rheology::phi_tensile_deg;
 use crate::pipeline::post::Choices;
 use crate::plot::{Labels, Series, lines};
 use crate::scene::Scene;
@@ -89,7 +93,10 @@ pub fn sweep(plan: &SweepPlan) -> anyhow::Result<Sweep> {
     let mut outputs = vec![plan.out.join("sweep.csv"), plan.out.join("sweep.md")];
     table.write_csv(&outputs[0])?;
     let md = format!(
-        "# Sweep over v_c\n\n√(2gH) = {v_star:.3}\n\n{}\n{}",
+        "# Sweep over v_c\n\n√(2gH) = {v_star:.3}. Forces per unit width of the grains on the \
+         plough; `_spread`: standard deviation over the time windows. `espm_psi_*` is empty \
+         where ψ exceeds {:.1}° (k > √2).\n\n{}\n{}",
+        phi_tensile_deg(),
         table.to_markdown()?,
         slopes_text(&rows, v_star)
     );
@@ -130,6 +137,7 @@ const COLUMNS: &[&str] = &[
     "delta_deg",
     "espm_delta_fx",
     "espm_delta_fy",
+    "delta_warnings",
 ];
 
 /// `sweep.csv`'s table.
@@ -141,8 +149,10 @@ pub fn sweep_table(rows: &[SweepRow], v_star: f64) -> Table {
         let dem = |f: fn(&Forces) -> f64| Cell::from(d.map(f));
         let var = |name: &str| r.variants.iter().find(|v| v.name == name);
         let phi = |name: &str| Cell::from(var(name).map(|v| v.phi_deg));
-        let fx = |name: &str| Cell::from(var(name).map(|v| v.forces.espm.fx.mean));
-        let fy = |name: &str| Cell::from(var(name).map(|v| v.forces.espm.fy.mean));
+        // beyond φ = 42.2° (k > √2) the rheology is tensile and (5.6) singular: no force
+        let valid = |name: &str| var(name).filter(|v| v.phi_deg < phi_tensile_deg());
+        let fx = |name: &str| Cell::from(valid(name).map(|v| v.forces.espm.fx.mean));
+        let fy = |name: &str| Cell::from(valid(name).map(|v| v.forces.espm.fy.mean));
         t.push(vec![
             r.speed.into(),
             (r.speed / v_star).into(),
@@ -170,6 +180,7 @@ pub fn sweep_table(rows: &[SweepRow], v_star: f64) -> Table {
             phi("delta"),
             fx("delta"),
             fy("delta"),
+            Cell::from(var("delta").map(|v| v.warnings.len())),
         ]);
     }
     t

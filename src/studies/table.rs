@@ -46,6 +46,12 @@ impl From<usize> for Cell {
     }
 }
 
+impl From<Option<usize>> for Cell {
+    fn from(v: Option<usize>) -> Cell {
+        v.map_or(Cell::Empty, Cell::from)
+    }
+}
+
 impl From<bool> for Cell {
     fn from(v: bool) -> Cell {
         Cell::Text(v.to_string())
@@ -148,7 +154,7 @@ mod tests {
     fn csv_and_markdown_with_empty_cells() {
         let mut t = Table::new(&["v_c", "fx", "note"]);
         t.push(vec![0.5.into(), Some(-1.25).into(), "a".into()]);
-        t.push(vec![3usize.into(), None.into(), "b".into()]);
+        t.push(vec![3usize.into(), None::<f64>.into(), "b".into()]);
         assert_eq!(t.to_csv().unwrap(), "v_c,fx,note\n0.5,-1.25,a\n3,,b\n");
         let md = t.to_markdown().unwrap();
         assert!(md.starts_with("| v_c | fx | note |\n|---|---|---|\n| 0.5000 | -1.2500 | a |"));

@@ -305,11 +305,13 @@ pub fn trade_table(rows: &[TradeRow]) -> Table {
     t
 }
 
-/// The cheapest run within `tol` of the reference, for ESPM and for DEM, in words.
+/// The cheapest run within `tol` of the reference, for ESPM and for DEM, in words. For DEM
+/// the grid variants are left out: their DEM force is the reference's by construction.
 pub fn answer(rows: &[TradeRow], tol: f64) -> String {
     let pick = |which: usize| {
         rows.iter()
             .skip(1)
+            .filter(|r| which == 0 || r.coarse.dumps_of.is_none())
             .filter(|r| {
                 let d = deviations(r, &rows[0]);
                 [d.0, d.1][which].is_some_and(|d| d <= tol)
