@@ -219,6 +219,7 @@ fn sensitivity_to_speed_compares_strain_rates_on_a_shared_grid() {
         axis: Axis::Vc,
         values: vec![5.0, 10.0],
         line_y: None,
+        line_x_max: None,
         out: out.clone(),
         opts: RunOptions::default(),
         avg: Averaging::default(),

@@ -17,6 +17,9 @@ pub struct Args {
     /// Height Y of the line the strain rates are compared along [default: 0.9 H].
     #[arg(long)]
     pub line_y: Option<f64>,
+    /// Where the line ends ahead of the tip [default: 2 H].
+    #[arg(long)]
+    pub line_x_max: Option<f64>,
     /// Output directory (runs in DIR/runs/LABEL/).
     #[arg(short = 'o', long = "out", default_value = "sensitivity")]
     pub out: PathBuf,
@@ -34,6 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         axis,
         values,
         line_y: args.line_y,
+        line_x_max: args.line_x_max,
         out: args.out,
         opts: args.run.options()?,
         avg: args.averaging.averaging(false),

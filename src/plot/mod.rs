@@ -365,8 +365,10 @@ impl Figure for ScatterFigure<'_> {
                     + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
             }))?;
         }
+        let points = series.iter().flat_map(|s| s.1.iter().map(|p| (p.0, p.1)));
         chart
             .configure_series_labels()
+            .position(legend_corner(points, xs, ys))
             .label_font((FONT, 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)

@@ -7,6 +7,7 @@
 //! For `vc` the strain rates are compared as D / v_c (a kinematically controlled flow has
 //! D ∝ v_c; the columns say so). e_rel (eq. 4.5) of each component is taken along the line
 //! Y = `line_y` (default 0.9 H, the paper's y = 9 at H = 10, snapped to the nearest grid row)
+//! from the face to X = `line_x_max` (default 2H)
 //! and over the whole shared grid, at the nodes valid in every run.
 //!
 //! Outputs in OUT: `sensitivity_line.csv` (X; mean and spread — the standard deviation over
@@ -51,6 +52,15 @@ impl Axis {
         }
     }
 
+    /// The parameter's symbol in plots.
+    fn symbol(self) -> &'static str {
+        match self {
+            Axis::Mu => "μ",
+            Axis::D => "d scale",
+            Axis::Vc => "v_c",
+        }
+    }
+
     fn variant(self, v: f64) -> Variant {
         let mut var = Variant::default();
         match self {
@@ -84,6 +94,9 @@ pub struct SensitivityPlan {
     pub axis: Axis,
     pub values: Vec<f64>,
     pub line_y: Option<f64>,
+    /// The line ends at X = `line_x_max` (default 2H: the plough's deformation zone; far
+    /// ahead D is small and e_rel there measures noise).
+    pub line_x_max: Option<f64>,
     pub out: PathBuf,
     pub opts: RunOptions,
     pub avg: Averaging,
@@ -233,7 +246,9 @@ pub fn sensitivity(plan: &SensitivityPlan) -> anyhow::Result<Sensitivity> {
     let want = plan.line_y.unwrap_or(0.9 * plan.scene.plough.depth);
     let j = ((want / grid.h).round() as i64).clamp(grid.j.0, grid.j.1);
     let line_y = j as f64 * grid.h;
+    let x_max = plan.line_x_max.unwrap_or(2.0 * plan.scene.plough.depth);
     let line_nodes: Vec<usize> = (0..grid.nx())
+        .filter(|&ix| (grid.i.0 + ix as i64) as f64 * grid.h <= x_max)
         .map(|ix| (j - grid.j.0) as usize * grid.nx() + ix)
         .collect();
     let per = if plan.axis == Axis::Vc {
@@ -391,7 +406,7 @@ fn plots(
         let labels = Labels {
             title: format!(
                 "{sym} along Y = {line_y} for several {} (last window)",
-                plan.axis.name()
+                plan.axis.symbol()
             ),
             x: format!("X, distance ahead of the tip ({})", units.length),
             y: format!("{sym} {what}"),
@@ -427,9 +442,9 @@ fn plots(
     let labels = Labels {
         title: format!(
             "Relative deviation from the mean over runs (eq. 4.5), {}",
-            plan.axis.name()
+            plan.axis.symbol()
         ),
-        x: format!("{} ({})", plan.axis.name(), axis_unit(plan.axis, &units)),
+        x: format!("{} ({})", plan.axis.symbol(), axis_unit(plan.axis, &units)),
         y: "e_rel (dimensionless)".into(),
     };
     out.extend(lines(&plan.out.join("sensitivity_erel"), &labels, &series)?);

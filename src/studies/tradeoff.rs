@@ -353,6 +353,7 @@ fn pct(v: Option<f64>) -> String {
 fn plot(plan: &TradeoffPlan, rows: &[TradeRow]) -> anyhow::Result<Vec<PathBuf>> {
     let pts = |which: usize| -> Vec<(f64, f64, String)> {
         rows.iter()
+            .filter(|r| which == 0 || r.coarse.dumps_of.is_none())
             .filter_map(|r| {
                 let d = deviations(r, &rows[0]);
                 [d.0, d.1][which].map(|e| (r.total_cpu(rows), 100.0 * e, r.coarse.label.clone()))
