@@ -62,7 +62,8 @@ pub enum KineticsError {
     #[error("cannot measure the bulk solid fraction in the far columns X = {x0} … {x1}: {why}")]
     NoBulkCells { x0: f64, x1: f64, why: String },
     #[error(
-        "the pressure ODE (5.6) leaves the floating-point range at row Y = {y}, X = {x} \
+        "the pressure ODE (5.6) diverges at row Y = {y}, X = {x}: p grows past 10^6 times its \
+         boundary value or leaves the floating-point range \
          (A = {a:.3e}, b h = {bh:.3e}): near-singular A (phi near 42.2°?) makes p grow without \
          bound; no force is given"
     )]

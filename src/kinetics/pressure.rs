@@ -34,6 +34,10 @@ pub const STEP_ERROR_WARN: f64 = 0.02;
 /// p below −this × max|p| of the integrated nodes is reported as tension (round-off of a zero
 /// pressure at the free surface is not).
 const NEGATIVE_RELATIVE: f64 = 1e-9;
+/// How far p may grow above its scale along a run (the boundary value, or ρ g h) before the
+/// solve is refused as divergent: inertia raises p above lithostatic by about v_c²/(g h), 1600
+/// at v_c = 20 and h = 0.25, so 1e6 only trips on a near-singular A.
+const GROWTH_LIMIT: f64 = 1e6;
 
 /// The pressure field of one window.
 #[derive(Debug, Clone, PartialEq)]
@@ -220,12 +224,15 @@ fn integrate_row(
         diag.small_a.push(s);
     }
     diag.sign_changes.extend(sign_change);
+    let scale = p[g.index(row.last, row.iy)]
+        .abs()
+        .max(setup.rho * setup.gravity * g.h);
     for ix in (row.first..row.last).rev() {
         let (i, k) = (ix - row.first, g.index(ix, row.iy));
         let b = 0.5 * (bc[i].0 + bc[i + 1].0);
         let c = 0.5 * (bc[i].1 + bc[i + 1].1);
         let next = exact_cell_step(p[k + 1], b, c, g.h);
-        if !next.is_finite() {
+        if !next.is_finite() || next.abs() > GROWTH_LIMIT * scale {
             return Err(KineticsError::PressureDiverged {
                 y,
                 x: g.x(ix),

@@ -43,9 +43,15 @@ pub fn psi_variants(
     for (name, phi) in [("psi", psi), ("delta", delta)] {
         let mut s = scene.clone();
         s.espm.phi_deg = phi;
-        let solved = run
-            .solve(&s, Choices::default())
-            .with_context(|| format!("kinetics with φ = {name} = {phi:.2}°"))?;
+        // Near φ = 42.2° the pressure ODE diverges and the kinetics refuse to give a force:
+        // that variant is left out (its table cells stay empty), with the reason printed.
+        let solved = match run.solve(&s, Choices::default()) {
+            Ok(solved) => solved,
+            Err(e) => {
+                eprintln!("warning: kinetics with φ = {name} = {phi:.2}° left out: {e:#}");
+                continue;
+            }
+        };
         let warnings = solved.json["warnings"]
             .as_array()
             .map(|w| {
