@@ -152,12 +152,17 @@ impl Block {
         };
     }
 
-    fn add(&mut self, pair: u64, i: i64, j: i64, s: &Sample) {
-        if !self.contains(i, j) {
-            // Grow with a margin so that a drifting field re-lays out rarely.
+    /// Grows the block, when needed, to cover [i0, i1] × [j0, j1], with a margin so that a
+    /// drifting field re-lays out rarely.
+    fn cover(&mut self, i0: i64, i1: i64, j0: i64, j1: i64) {
+        if !self.contains(i0, j0) || !self.contains(i1, j1) {
             let m = 16;
-            self.grow(i - m, i + m, j - m, j + m);
+            self.grow(i0 - m, i1 + m, j0 - m, j1 + m);
         }
+    }
+
+    fn add(&mut self, pair: u64, i: i64, j: i64, s: &Sample) {
+        self.cover(i, i, j, j);
         let (ix, jy) = ((i - self.i0) as usize, (j - self.j0) as usize);
         self.cells[jy * self.nx + ix].add(s);
         if self.column_last[ix] != pair {
@@ -222,6 +227,24 @@ impl Block {
     }
 }
 
+/// Node bounds (i0, i1, j0, j1) of some samples, if any.
+fn node_bounds<'a>(
+    samples: impl Iterator<Item = &'a Sample>,
+    h: f64,
+) -> Option<(i64, i64, i64, i64)> {
+    let mut b: Option<(f64, f64, f64, f64)> = None;
+    for s in samples {
+        b = Some(match b {
+            None => (s.x, s.x, s.y, s.y),
+            Some((x0, x1, y0, y1)) => (x0.min(s.x), x1.max(s.x), y0.min(s.y), y1.max(s.y)),
+        });
+    }
+    b.map(|(x0, x1, y0, y1)| {
+        let n = |v| node_index(v, h);
+        (n(x0), n(x1), n(y0), n(y1))
+    })
+}
+
 /// Accumulates samples, pair by pair, into per-window blocks; merge per-thread binners with
 /// [`Binner::merge`], then [`Binner::finish`].
 #[derive(Debug, Clone)]
@@ -243,12 +266,13 @@ impl Binner {
         let region = self.settings.region;
         let block = &mut self.blocks[self.settings.windows.of(t)];
         block.pairs += 1;
-        for s in samples {
-            if let Some([x0, x1, y0, y1]) = region
-                && !(s.x >= x0 && s.x <= x1 && s.y >= y0 && s.y <= y1)
-            {
-                continue;
-            }
+        let inside = |s: &&Sample| {
+            region.is_none_or(|[x0, x1, y0, y1]| s.x >= x0 && s.x <= x1 && s.y >= y0 && s.y <= y1)
+        };
+        if let Some((i0, i1, j0, j1)) = node_bounds(samples.iter().filter(inside), h) {
+            block.cover(i0, i1, j0, j1);
+        }
+        for s in samples.iter().filter(inside) {
             block.add(pair, node_index(s.x, h), node_index(s.y, h), s);
         }
     }

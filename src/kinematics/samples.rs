@@ -247,6 +247,20 @@ fn radius_of(frame: &Frame, k: usize, s: &SampleSettings) -> f64 {
 /// Eq. 4.1: velocity samples from consecutive frames `a`, `b`, paired by atom id, at the
 /// midpoint position and time, in the plough frame of the mean of the two tips.
 pub fn pair_samples(a: &Frame, b: &Frame, s: &SampleSettings) -> Result<Samples, SampleError> {
+    let mut out = Samples::default();
+    pair_samples_into(a, b, s, &mut out)?;
+    Ok(out)
+}
+
+/// [`pair_samples`] into `out`, whose buffer is reused (emptied first).
+pub fn pair_samples_into(
+    a: &Frame,
+    b: &Frame,
+    s: &SampleSettings,
+    out: &mut Samples,
+) -> Result<(), SampleError> {
+    out.samples.clear();
+    (out.long_jumps, out.unpaired) = (0, 0);
     if b.timestep <= a.timestep {
         return Err(SampleError::TimeOrder {
             a: a.timestep,
@@ -264,10 +278,7 @@ pub fn pair_samples(a: &Frame, b: &Frame, s: &SampleSettings) -> Result<Samples,
     let (xa, ya) = plane_axes(a, s.plane);
     let (xb, yb) = plane_axes(b, s.plane);
     let pressure = a.extra(&s.pressure_column).zip(b.extra(&s.pressure_column));
-    let mut out = Samples {
-        samples: Vec::with_capacity(a.len()),
-        ..Samples::default()
-    };
+    out.samples.reserve(a.len());
     for k in 0..a.len() {
         if !s.is_grain(a.kind[k]) {
             continue;
@@ -292,7 +303,7 @@ pub fn pair_samples(a: &Frame, b: &Frame, s: &SampleSettings) -> Result<Samples,
             pressure: pressure.map_or(f64::NAN, |(p, q)| 0.5 * (p[k] + q[m])),
         });
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Samples of one frame from the dump's own velocity columns, at the frame's tip.

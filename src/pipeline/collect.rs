@@ -6,7 +6,8 @@ use crate::dump::Frame;
 use crate::grid::BinnedField;
 use crate::grid::bin::{BinSettings, Binner, Windows};
 use crate::kinematics::samples::{
-    PloughState, SampleSettings, Samples, VelocitySource, frame_samples, pair_samples, plough_state,
+    PloughState, SampleError, SampleSettings, Samples, VelocitySource, frame_samples,
+    pair_samples_into, plough_state,
 };
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -23,6 +24,11 @@ pub trait FrameSource: Sync {
     fn timestep(&self, i: usize) -> u64;
     /// Reads frame `i`.
     fn read(&self, i: usize) -> anyhow::Result<Frame>;
+    /// Reads frame `i` into `frame`, reusing its buffers where the source can.
+    fn read_into(&self, i: usize, frame: &mut Frame) -> anyhow::Result<()> {
+        *frame = self.read(i)?;
+        Ok(())
+    }
 }
 
 impl FrameSource for Vec<Frame> {
@@ -49,6 +55,9 @@ impl FrameSource for crate::dump::DumpSeries {
         crate::dump::DumpSeries::read(self, i, &mut frame)?;
         Ok(frame)
     }
+    fn read_into(&self, i: usize, frame: &mut Frame) -> anyhow::Result<()> {
+        Ok(crate::dump::DumpSeries::read(self, i, frame)?)
+    }
 }
 
 /// The frames of a source from index `start` on.
@@ -66,6 +75,9 @@ impl FrameSource for From<'_> {
     }
     fn read(&self, i: usize) -> anyhow::Result<Frame> {
         self.src.read(self.start + i)
+    }
+    fn read_into(&self, i: usize, frame: &mut Frame) -> anyhow::Result<()> {
+        self.src.read_into(self.start + i, frame)
     }
 }
 
@@ -151,53 +163,28 @@ pub fn collect_with(
         .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
-    let batch = FRAMES_PER_THREAD * rayon::current_num_threads();
-    let mut binner = Binner::new(settings.clone());
-    let mut plough = vec![plough_state(&first, &ss)?];
+    let mut batch = Batch::new(FRAMES_PER_THREAD * rayon::current_num_threads(), first);
+    let mut binner = Binner::new(settings);
+    let mut plough = vec![plough_state(&batch.frames[0], &ss)?];
     let mut counts = (0u64, 0usize, 0usize);
-    let mut prev = first;
-    let mut start = 1;
     if !pairs_needed {
-        let s = frame_samples(&prev, &ss)?;
+        let s = frame_samples(&batch.frames[0], &ss)?;
         counts = tally(counts, &s);
         binner.add_pair(0, plough[0].t, &s.samples);
     }
+    let mut start = 1;
     while start < n {
-        let end = (start + batch).min(n);
-        let frames: Vec<Frame> = (start..end)
-            .into_par_iter()
-            .map(|i| src.read(i))
-            .collect::<anyhow::Result<_>>()?;
-        for f in &frames {
-            plough.push(plough_state(f, &ss)?);
+        let end = (start + batch.capacity()).min(n);
+        batch.read(src, start, end)?;
+        batch.sample(&ss, pairs_needed)?;
+        for (k, i) in (start..end).enumerate() {
+            plough.push(batch.plough[k].expect("sampled above"));
+            let s = &batch.samples[k];
+            let t = s.samples.first().map_or(time(i), |x| x.t);
+            binner.add_pair(i as u64, t, &s.samples);
+            counts = tally(counts, s);
         }
-        let (b, c) = (start..end)
-            .into_par_iter()
-            .map(|i| {
-                let f = &frames[i - start];
-                let s = if pairs_needed {
-                    let a = if i == start {
-                        &prev
-                    } else {
-                        &frames[i - start - 1]
-                    };
-                    pair_samples(a, f, &ss)?
-                } else {
-                    frame_samples(f, &ss)?
-                };
-                let mut b = Binner::new(settings.clone());
-                let t = s.samples.first().map_or(time(i), |x| x.t);
-                b.add_pair(i as u64, t, &s.samples);
-                Ok((b, tally((0, 0, 0), &s)))
-            })
-            .try_reduce(
-                || (Binner::new(settings.clone()), (0, 0, 0)),
-                |(a, x), (b, y)| Ok((a.merge(b), (x.0 + y.0, x.1 + y.1, x.2 + y.2))),
-            )
-            .map_err(|e: crate::kinematics::samples::SampleError| anyhow::anyhow!(e))?;
-        binner = binner.merge(b);
-        counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
-        prev = frames.into_iter().last().expect("a batch holds a frame");
+        batch.keep_last();
         bar.inc((end - start) as u64);
         start = end;
     }
@@ -224,6 +211,70 @@ pub fn collect_with(
         samples: counts.0,
         warnings,
     })
+}
+
+/// Frames read together and their samples, buffers reused from batch to batch: slot 0 holds
+/// the frame before the batch, slots 1..=m the batch's frames; pair k joins slots k and k + 1.
+/// Frames are read, and pairs sampled, in parallel; binning stays in time order on the calling
+/// thread, so the field does not depend on the number of threads, even in round-off.
+struct Batch {
+    frames: Vec<Frame>,
+    /// Frames of the batch read (slots 1..=len).
+    len: usize,
+    samples: Vec<Samples>,
+    plough: Vec<Option<PloughState>>,
+}
+
+impl Batch {
+    fn new(capacity: usize, first: Frame) -> Batch {
+        let mut frames = vec![first];
+        frames.resize_with(capacity + 1, Frame::default);
+        Batch {
+            frames,
+            len: 0,
+            samples: (0..capacity).map(|_| Samples::default()).collect(),
+            plough: vec![None; capacity],
+        }
+    }
+
+    /// Frames per batch.
+    fn capacity(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Reads frames `start..end` of `src` into slots 1..
+    fn read(&mut self, src: &dyn FrameSource, start: usize, end: usize) -> anyhow::Result<()> {
+        self.len = end - start;
+        self.frames[1..=self.len]
+            .par_iter_mut()
+            .enumerate()
+            .try_for_each(|(k, f)| src.read_into(start + k, f))
+    }
+
+    /// The plough and the samples of every pair (or frame) of the batch.
+    fn sample(&mut self, ss: &SampleSettings, pairs: bool) -> anyhow::Result<()> {
+        let frames = &self.frames;
+        self.samples[..self.len]
+            .par_iter_mut()
+            .zip(&mut self.plough[..self.len])
+            .enumerate()
+            .try_for_each(|(k, (out, plough))| {
+                let f = &frames[k + 1];
+                *plough = Some(plough_state(f, ss)?);
+                if pairs {
+                    pair_samples_into(&frames[k], f, ss, out)
+                } else {
+                    *out = frame_samples(f, ss)?;
+                    Ok(())
+                }
+            })
+            .map_err(|e: SampleError| anyhow::anyhow!(e))
+    }
+
+    /// Moves the batch's last frame to slot 0, to pair with the next batch's first.
+    fn keep_last(&mut self) {
+        self.frames.swap(0, self.len);
+    }
 }
 
 fn tally(c: (u64, usize, usize), s: &Samples) -> (u64, usize, usize) {
