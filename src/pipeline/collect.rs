@@ -163,27 +163,25 @@ pub fn collect_with(
         .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
-    let mut batch = Batch::new(FRAMES_PER_THREAD * rayon::current_num_threads(), first);
-    let mut binner = Binner::new(settings);
+    let mut batch = Batch::new(
+        FRAMES_PER_THREAD * rayon::current_num_threads(),
+        first,
+        &settings,
+    );
     let mut plough = vec![plough_state(&batch.frames[0], &ss)?];
     let mut counts = (0u64, 0usize, 0usize);
     if !pairs_needed {
         let s = frame_samples(&batch.frames[0], &ss)?;
         counts = tally(counts, &s);
-        binner.add_pair(0, plough[0].t, &s.samples);
+        batch.binners[0].add_pair(0, plough[0].t, &s.samples);
     }
     let mut start = 1;
     while start < n {
         let end = (start + batch.capacity()).min(n);
         batch.read(src, start, end)?;
-        batch.sample(&ss, pairs_needed)?;
-        for (k, i) in (start..end).enumerate() {
-            plough.push(batch.plough[k].expect("sampled above"));
-            let s = &batch.samples[k];
-            let t = s.samples.first().map_or(time(i), |x| x.t);
-            binner.add_pair(i as u64, t, &s.samples);
-            counts = tally(counts, s);
-        }
+        let c = batch.sample_and_bin(start, &ss, pairs_needed, &time)?;
+        counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
+        plough.extend(batch.plough[..end - start].iter().flatten());
         batch.keep_last();
         bar.inc((end - start) as u64);
         start = end;
@@ -204,7 +202,7 @@ pub fn collect_with(
     }
     warnings.extend(check_tip(&plough, scene, cs.h));
     Ok(Collected {
-        field: binner.finish(),
+        field: batch.finish(),
         plough,
         grains,
         frames: n,
@@ -213,26 +211,29 @@ pub fn collect_with(
     })
 }
 
-/// Frames read together and their samples, buffers reused from batch to batch: slot 0 holds
-/// the frame before the batch, slots 1..=m the batch's frames; pair k joins slots k and k + 1.
-/// Frames are read, and pairs sampled, in parallel; binning stays in time order on the calling
-/// thread, so the field does not depend on the number of threads, even in round-off.
+/// Frames read together, their samples and binners, buffers reused from batch to batch: slot
+/// 0 holds the frame before the batch, slots 1..=m the batch's frames; pair k joins slots k
+/// and k + 1 and is binned by binner k. Frames are read, and pairs sampled and binned, in
+/// parallel; each binner takes its pairs in time order and the binners are merged in a fixed
+/// order at the end, so the field is the same from run to run, even in round-off.
 struct Batch {
     frames: Vec<Frame>,
     /// Frames of the batch read (slots 1..=len).
     len: usize,
     samples: Vec<Samples>,
+    binners: Vec<Binner>,
     plough: Vec<Option<PloughState>>,
 }
 
 impl Batch {
-    fn new(capacity: usize, first: Frame) -> Batch {
+    fn new(capacity: usize, first: Frame, settings: &BinSettings) -> Batch {
         let mut frames = vec![first];
         frames.resize_with(capacity + 1, Frame::default);
         Batch {
             frames,
             len: 0,
             samples: (0..capacity).map(|_| Samples::default()).collect(),
+            binners: vec![Binner::new(settings.clone()); capacity],
             plough: vec![None; capacity],
         }
     }
@@ -251,29 +252,50 @@ impl Batch {
             .try_for_each(|(k, f)| src.read_into(start + k, f))
     }
 
-    /// The plough and the samples of every pair (or frame) of the batch.
-    fn sample(&mut self, ss: &SampleSettings, pairs: bool) -> anyhow::Result<()> {
+    /// The plough of every frame of the batch (frame `start` first); the samples of every
+    /// pair (or frame), binned at the pair's time (`time(i)` when it has no sample). Returns
+    /// the tally (samples, long jumps, unpaired grains).
+    fn sample_and_bin(
+        &mut self,
+        start: usize,
+        ss: &SampleSettings,
+        pairs: bool,
+        time: &(dyn Fn(usize) -> f64 + Sync),
+    ) -> anyhow::Result<(u64, usize, usize)> {
         let frames = &self.frames;
-        self.samples[..self.len]
+        let m = self.len;
+        self.samples[..m]
             .par_iter_mut()
-            .zip(&mut self.plough[..self.len])
+            .zip(&mut self.binners[..m])
+            .zip(&mut self.plough[..m])
             .enumerate()
-            .try_for_each(|(k, (out, plough))| {
+            .map(|(k, ((out, binner), plough))| {
                 let f = &frames[k + 1];
                 *plough = Some(plough_state(f, ss)?);
                 if pairs {
-                    pair_samples_into(&frames[k], f, ss, out)
+                    pair_samples_into(&frames[k], f, ss, out)?;
                 } else {
                     *out = frame_samples(f, ss)?;
-                    Ok(())
                 }
+                let i = start + k;
+                let t = out.samples.first().map_or(time(i), |x| x.t);
+                binner.add_pair(i as u64, t, &out.samples);
+                Ok(tally((0, 0, 0), out))
             })
+            .try_reduce(|| (0, 0, 0), |x, y| Ok((x.0 + y.0, x.1 + y.1, x.2 + y.2)))
             .map_err(|e: SampleError| anyhow::anyhow!(e))
     }
 
     /// Moves the batch's last frame to slot 0, to pair with the next batch's first.
     fn keep_last(&mut self) {
         self.frames.swap(0, self.len);
+    }
+
+    /// The binned field: the binners merged in slot order.
+    fn finish(self) -> BinnedField {
+        let mut binners = self.binners.into_iter();
+        let first = binners.next().expect("a batch holds a binner");
+        binners.fold(first, Binner::merge).finish()
     }
 }
 
