@@ -3,10 +3,10 @@
 
 The dump: 20 000 grains x 100 frames, one file per frame, as LAMMPS writes `dump custom`
 (`id type x y z vx vy vz fx fy fz radius`, `%d`/`%g` values, `%-1.16e` box bounds, rows in
-no id order), about 150 MB of text, with a plough (a row of type-2 discs along a face at
-alpha = 50 deg, moving at v_c) pushing a bed of bidisperse grains through a smooth kinematic
-flow, and the `scene.toml` that describes it. Made once in $ESPM_BENCH_DIR (default: a
-directory `espm-pipeline-bench` under the system temp dir) and kept.
+LAMMPS' spatially sorted storage order, ids in no order), about 160 MB of text, with a plough
+(a row of type-2 discs along a face at alpha = 50 deg, moving at v_c) pushing a bed of
+bidisperse grains through a smooth kinematic flow, and the `scene.toml` that describes it.
+Made once in $ESPM_BENCH_DIR (default: `espm-pipeline-bench` in the system temp dir), kept.
 
 Timed, interleaved, PASSES times each (default 3), medians quoted:
 - `espm-post DIR --out TMP` (release build, RAYON_NUM_THREADS=2): wall, CPU (user + sys) and
@@ -102,6 +102,14 @@ def initial_bed(rng):
     return x, y, radius
 
 
+def lammps_order(x, y):
+    """The order LAMMPS writes atoms in: its storage order, which `atom_modify sort` (on by
+    default, every 1000 steps) keeps sorted by spatial bins of half the neighbour cutoff
+    (x fastest); ids end up in no order."""
+    bins = np.floor(y / 0.5) * 1e6 + np.floor(x / 0.5)
+    return np.argsort(bins, kind="stable")
+
+
 def write_frame(path, step, cols):
     """One frame as LAMMPS `dump custom` writes it."""
     with open(path, "w") as f:
@@ -116,7 +124,7 @@ def write_frame(path, step, cols):
 def generate():
     """Writes the dump directory and scene.toml unless a complete one is there."""
     stamp = os.path.join(DIR, ".complete")
-    want = f"{GRAINS} {FRAMES} v3"
+    want = f"{GRAINS} {FRAMES} v4"
     if os.path.exists(stamp) and open(stamp).read() == want:
         return
     shutil.rmtree(DIR, ignore_errors=True)
@@ -139,7 +147,7 @@ def generate():
         cols = [ids, kind, np.concatenate([x, tip[0] + px]), np.concatenate([y, tip[1] + py]),
                 zero, np.concatenate([ux + jiggle[0], np.full(len(px), SPEED)]),
                 np.concatenate([uy + jiggle[1], np.zeros(len(px))]), zero, fx, fy, zero, rad]
-        order = rng.permutation(len(ids))  # engines write atoms in no id order
+        order = lammps_order(cols[2], cols[3])
         write_frame(os.path.join(DIR, f"plough.{k * EVERY}.txt"), k * EVERY,
                     [c[order] for c in cols])
         x = x + ux * dt + rng.normal(0, 2e-3, GRAINS)

@@ -60,14 +60,15 @@ pub struct BinSettings {
     pub depth: f64,
 }
 
+/// The sums of one cell, 32 bytes aligned to 32 so that binning a sample touches one cache
+/// line (samples land in random cells: the cells' memory traffic is the cost of binning).
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(align(32))]
 struct Cell {
     count: u64,
     vx: f64,
     vy: f64,
     measure: f64,
-    pressure_count: u64,
-    pressure: f64,
 }
 
 impl Cell {
@@ -76,18 +77,26 @@ impl Cell {
         self.vx += s.vx;
         self.vy += s.vy;
         self.measure += s.measure;
-        if s.pressure.is_finite() {
-            self.pressure_count += 1;
-            self.pressure += s.pressure;
-        }
     }
     fn merge(&mut self, o: &Cell) {
         self.count += o.count;
         self.vx += o.vx;
         self.vy += o.vy;
         self.measure += o.measure;
-        self.pressure_count += o.pressure_count;
-        self.pressure += o.pressure;
+    }
+}
+
+/// The DEM pressure samples of one cell (kept apart: most dumps have none).
+#[derive(Debug, Clone, Copy, Default)]
+struct PressureSum {
+    count: u64,
+    sum: f64,
+}
+
+impl PressureSum {
+    fn merge(&mut self, o: &PressureSum) {
+        self.count += o.count;
+        self.sum += o.sum;
     }
 }
 
@@ -99,10 +108,27 @@ struct Block {
     nx: usize,
     ny: usize,
     cells: Vec<Cell>,
+    /// Per cell, once any sample carried a pressure; empty before.
+    pressure: Vec<PressureSum>,
     /// Pairs in which each column held a sample, and the last pair that was counted.
     column_pairs: Vec<u64>,
     column_last: Vec<u64>,
     pairs: u64,
+}
+
+/// `old` (nx × ny from (i0, j0)) laid out again on the larger `nx × ny` block from
+/// (ni0, nj0), new cells default.
+fn relayout<T: Copy + Default>(
+    old: &[T],
+    (i0, j0, nx, ny): (i64, i64, usize, usize),
+    (ni0, nj0, nnx, nny): (i64, i64, usize, usize),
+) -> Vec<T> {
+    let mut cells = vec![T::default(); nnx * nny];
+    for jy in 0..ny {
+        let row = (j0 + jy as i64 - nj0) as usize * nnx + (i0 - ni0) as usize;
+        cells[row..row + nx].copy_from_slice(&old[jy * nx..(jy + 1) * nx]);
+    }
+    cells
 }
 
 impl Block {
@@ -126,30 +152,36 @@ impl Block {
             )
         };
         let (nx, ny) = ((ni1 - ni0 + 1) as usize, (nj1 - nj0 + 1) as usize);
-        let mut cells = vec![Cell::default(); nx * ny];
-        let mut column_pairs = vec![0; nx];
+        let (from, to) = ((self.i0, self.j0, self.nx, self.ny), (ni0, nj0, nx, ny));
+        let cells = relayout(&self.cells, from, to);
+        let pressure = if self.pressure.is_empty() {
+            Vec::new()
+        } else {
+            relayout(&self.pressure, from, to)
+        };
+        let column_pairs = relayout(&self.column_pairs, (from.0, 0, from.2, 1), (ni0, 0, nx, 1));
         let mut column_last = vec![u64::MAX; nx];
-        for jy in 0..self.ny {
-            for ix in 0..self.nx {
-                let (i, j) = (self.i0 + ix as i64, self.j0 + jy as i64);
-                cells[(j - nj0) as usize * nx + (i - ni0) as usize] = self.cells[jy * self.nx + ix];
-            }
-        }
-        for ix in 0..self.nx {
-            let c = (self.i0 + ix as i64 - ni0) as usize;
-            column_pairs[c] = self.column_pairs[ix];
-            column_last[c] = self.column_last[ix];
-        }
+        let c0 = (self.i0 - ni0) as usize;
+        column_last[c0..c0 + self.nx].copy_from_slice(&self.column_last);
         *self = Block {
             i0: ni0,
             j0: nj0,
             nx,
             ny,
             cells,
+            pressure,
             column_pairs,
             column_last,
             pairs: self.pairs,
         };
+    }
+
+    /// The pressure sums, allocated on first use.
+    fn pressure_mut(&mut self) -> &mut [PressureSum] {
+        if self.pressure.is_empty() {
+            self.pressure = vec![PressureSum::default(); self.cells.len()];
+        }
+        &mut self.pressure
     }
 
     /// Grows the block, when needed, to cover [i0, i1] × [j0, j1], with a margin so that a
@@ -164,7 +196,13 @@ impl Block {
     fn add(&mut self, pair: u64, i: i64, j: i64, s: &Sample) {
         self.cover(i, i, j, j);
         let (ix, jy) = ((i - self.i0) as usize, (j - self.j0) as usize);
-        self.cells[jy * self.nx + ix].add(s);
+        let k = jy * self.nx + ix;
+        self.cells[k].add(s);
+        if s.pressure.is_finite() {
+            let p = &mut self.pressure_mut()[k];
+            p.count += 1;
+            p.sum += s.pressure;
+        }
         if self.column_last[ix] != pair {
             self.column_last[ix] = pair;
             self.column_pairs[ix] += 1;
@@ -177,13 +215,21 @@ impl Block {
             return;
         }
         self.grow(o.i0, o.i0 + o.nx as i64 - 1, o.j0, o.j0 + o.ny as i64 - 1);
+        let has_pressure = !o.pressure.is_empty();
+        if has_pressure {
+            self.pressure_mut();
+        }
         for jy in 0..o.ny {
             for ix in 0..o.nx {
                 let (i, j) = (
                     (o.i0 + ix as i64 - self.i0) as usize,
                     (o.j0 + jy as i64 - self.j0) as usize,
                 );
-                self.cells[j * self.nx + i].merge(&o.cells[jy * o.nx + ix]);
+                let (k, ko) = (j * self.nx + i, jy * o.nx + ix);
+                self.cells[k].merge(&o.cells[ko]);
+                if has_pressure {
+                    self.pressure[k].merge(&o.pressure[ko]);
+                }
             }
         }
         for ix in 0..o.nx {
@@ -210,11 +256,16 @@ impl Block {
         b
     }
 
-    fn cell(&self, i: i64, j: i64) -> Cell {
+    /// The sums of cell (i, j) and its pressure samples.
+    fn cell(&self, i: i64, j: i64) -> (Cell, PressureSum) {
         if self.contains(i, j) {
-            self.cells[(j - self.j0) as usize * self.nx + (i - self.i0) as usize]
+            let k = (j - self.j0) as usize * self.nx + (i - self.i0) as usize;
+            (
+                self.cells[k],
+                self.pressure.get(k).copied().unwrap_or_default(),
+            )
         } else {
-            Cell::default()
+            Default::default()
         }
     }
 
@@ -225,6 +276,15 @@ impl Block {
             0
         }
     }
+}
+
+/// [`node_index`] without a call to libm's `floor` (the baseline x86-64 target has no
+/// rounding instruction), for the per-sample loop: the same value for every input.
+#[inline(always)]
+fn node_of(v: f64, h: f64) -> i64 {
+    let t = v / h + 0.5;
+    let i = t as i64;
+    i.saturating_sub(i64::from((i as f64) > t))
 }
 
 /// Node bounds (i0, i1, j0, j1) of some samples, if any.
@@ -273,7 +333,7 @@ impl Binner {
             block.cover(i0, i1, j0, j1);
         }
         for s in samples.iter().filter(inside) {
-            block.add(pair, node_index(s.x, h), node_index(s.y, h), s);
+            block.add(pair, node_of(s.x, h), node_of(s.y, h), s);
         }
     }
 
@@ -330,16 +390,16 @@ impl Binner {
         let mut any_pressure = false;
         for k in 0..n {
             let (ix, iy) = grid.coords(k);
-            let c = b.cell(grid.i0 + ix as i64, grid.j0 + iy as i64);
+            let (c, p) = b.cell(grid.i0 + ix as i64, grid.j0 + iy as i64);
             count[k] = c.count;
             sf[k] = c.measure / (pairs * area);
             if c.count > 0 {
                 vx[k] = c.vx / c.count as f64;
                 vy[k] = c.vy / c.count as f64;
             }
-            if c.pressure_count > 0 {
+            if p.count > 0 {
                 any_pressure = true;
-                pressure[k] = c.pressure / c.pressure_count as f64;
+                pressure[k] = p.sum / p.count as f64;
             }
         }
         Window {
@@ -405,6 +465,67 @@ mod tests {
         assert!(w.vx[1].is_nan() && w.count[1] == 0);
         assert_eq!(w.column_presence[0], 2);
         assert_eq!(w.column_presence[40], 1);
+    }
+
+    #[test]
+    fn pressure_is_pooled_over_the_samples_that_carry_it() {
+        let settings = BinSettings {
+            h: 1.0,
+            windows: Windows::steady(0.0, 1.0),
+            region: None,
+            depth: 1.0,
+        };
+        let with_p = |x: f64, p: f64| Sample {
+            pressure: p,
+            ..sample(x, 0.0, 1.0, 0.0)
+        };
+        let mut a = Binner::new(settings.clone());
+        a.add_pair(0, 0.1, &[with_p(0.0, 2.0), with_p(0.1, f64::NAN)]);
+        // Grows (with the pressure sums) far to the left and right.
+        a.add_pair(1, 0.2, &[with_p(-30.0, 4.0), with_p(30.0, f64::NAN)]);
+        let mut b = Binner::new(settings.clone());
+        b.add_pair(2, 0.3, &[with_p(0.2, 6.0), with_p(50.0, f64::NAN)]);
+        let mut none = Binner::new(settings);
+        none.add_pair(3, 0.4, &[sample(0.0, 0.0, 1.0, 0.0)]);
+        let f = a.merge(b).merge(none).finish();
+        assert_eq!((f.grid.i0, f.grid.nx), (-30, 81));
+        let w = &f.windows[0];
+        let p = w.dem_pressure.as_ref().expect("pressure binned");
+        let at = |i: i64| (i - f.grid.i0) as usize;
+        assert_eq!((w.count[at(0)], p[at(0)]), (4, 4.0));
+        assert_eq!(p[at(-30)], 4.0);
+        assert!(p[at(30)].is_nan() && w.count[at(30)] == 1);
+        assert!(p[at(1)].is_nan() && w.count[at(1)] == 0);
+    }
+
+    #[test]
+    fn node_of_is_node_index() {
+        let mut x = 0x2545_f491_u64;
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.25,
+            -0.25,
+            0.75,
+            -0.75,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            9.3e18,
+            -9.3e18,
+        ];
+        for _ in 0..100_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            values.push(f64::from_bits(x >> 2) * if x & 2 == 0 { 1.0 } else { -1.0 });
+            values.push(((x >> 11) % 4001) as f64 * 0.125 - 250.0);
+        }
+        for v in values {
+            for h in [0.5, 0.3, 1.0, 1e-3] {
+                assert_eq!(node_of(v, h), node_index(v, h), "{v} / {h}");
+            }
+        }
     }
 
     #[test]

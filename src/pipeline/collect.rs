@@ -163,11 +163,8 @@ pub fn collect_with(
         .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
-    let mut batch = Batch::new(
-        FRAMES_PER_THREAD * rayon::current_num_threads(),
-        first,
-        &settings,
-    );
+    let threads = rayon::current_num_threads();
+    let mut batch = Batch::new(FRAMES_PER_THREAD * threads, threads, first, &settings);
     let mut plough = vec![plough_state(&batch.frames[0], &ss)?];
     let mut counts = (0u64, 0usize, 0usize);
     if !pairs_needed {
@@ -211,11 +208,12 @@ pub fn collect_with(
     })
 }
 
-/// Frames read together, their samples and binners, buffers reused from batch to batch: slot
-/// 0 holds the frame before the batch, slots 1..=m the batch's frames; pair k joins slots k
-/// and k + 1 and is binned by binner k. Frames are read, and pairs sampled and binned, in
-/// parallel; each binner takes its pairs in time order and the binners are merged in a fixed
-/// order at the end, so the field is the same from run to run, even in round-off.
+/// Frames read together, their samples, and the binners, buffers reused from batch to batch:
+/// slot 0 holds the frame before the batch, slots 1..=m the batch's frames; pair k joins
+/// slots k and k + 1. Frames are read in parallel; pairs are sampled and binned by one task
+/// per binner (pair k by binner k mod binners, one binner per thread, so each stays warm in a
+/// core's cache), in time order, and the binners are merged in a fixed order at the end: the
+/// field is the same from run to run, even in round-off.
 struct Batch {
     frames: Vec<Frame>,
     /// Frames of the batch read (slots 1..=len).
@@ -226,14 +224,14 @@ struct Batch {
 }
 
 impl Batch {
-    fn new(capacity: usize, first: Frame, settings: &BinSettings) -> Batch {
+    fn new(capacity: usize, binners: usize, first: Frame, settings: &BinSettings) -> Batch {
         let mut frames = vec![first];
         frames.resize_with(capacity + 1, Frame::default);
         Batch {
             frames,
             len: 0,
             samples: (0..capacity).map(|_| Samples::default()).collect(),
-            binners: vec![Binner::new(settings.clone()); capacity],
+            binners: vec![Binner::new(settings.clone()); binners.clamp(1, capacity)],
             plough: vec![None; capacity],
         }
     }
@@ -262,25 +260,32 @@ impl Batch {
         pairs: bool,
         time: &(dyn Fn(usize) -> f64 + Sync),
     ) -> anyhow::Result<(u64, usize, usize)> {
-        let frames = &self.frames;
-        let m = self.len;
-        self.samples[..m]
+        let (frames, m, stride) = (&self.frames, self.len, self.binners.len());
+        let mut work: Vec<Vec<(usize, &mut Samples, &mut Option<PloughState>)>> =
+            (0..stride).map(|_| Vec::new()).collect();
+        let slots = self.samples.iter_mut().zip(&mut self.plough).take(m);
+        for (k, (out, plough)) in slots.enumerate() {
+            work[k % stride].push((k, out, plough));
+        }
+        self.binners
             .par_iter_mut()
-            .zip(&mut self.binners[..m])
-            .zip(&mut self.plough[..m])
-            .enumerate()
-            .map(|(k, ((out, binner), plough))| {
-                let f = &frames[k + 1];
-                *plough = Some(plough_state(f, ss)?);
-                if pairs {
-                    pair_samples_into(&frames[k], f, ss, out)?;
-                } else {
-                    *out = frame_samples(f, ss)?;
+            .zip(work)
+            .map(|(binner, slots)| {
+                let mut c = (0, 0, 0);
+                for (k, out, plough) in slots {
+                    let f = &frames[k + 1];
+                    *plough = Some(plough_state(f, ss)?);
+                    if pairs {
+                        pair_samples_into(&frames[k], f, ss, out)?;
+                    } else {
+                        *out = frame_samples(f, ss)?;
+                    }
+                    let i = start + k;
+                    let t = out.samples.first().map_or(time(i), |x| x.t);
+                    binner.add_pair(i as u64, t, &out.samples);
+                    c = tally(c, out);
                 }
-                let i = start + k;
-                let t = out.samples.first().map_or(time(i), |x| x.t);
-                binner.add_pair(i as u64, t, &out.samples);
-                Ok(tally((0, 0, 0), out))
+                Ok(c)
             })
             .try_reduce(|| (0, 0, 0), |x, y| Ok((x.0 + y.0, x.1 + y.1, x.2 + y.2)))
             .map_err(|e: SampleError| anyhow::anyhow!(e))
