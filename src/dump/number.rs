@@ -38,8 +38,11 @@ fn digit(b: &[u8], i: usize) -> Option<u64> {
 /// Clinger's fast path, or `None` to fall back.
 #[inline(always)]
 fn fast_path(b: &[u8]) -> Option<(f64, usize)> {
-    let neg = b.first() == Some(&b'-');
-    let mut i = usize::from(neg || b.first() == Some(&b'+'));
+    // The sign without a branch: signs of velocities and forces are random, a branch on
+    // them would be mispredicted half the time.
+    let first = b.first().copied().unwrap_or(0);
+    let neg = first == b'-';
+    let mut i = usize::from(neg | (first == b'+'));
     let start = i;
     let mut m: u64 = 0;
     while let Some(d) = digit(b, i) {
@@ -88,7 +91,7 @@ fn fast_path(b: &[u8]) -> Option<(f64, usize)> {
     } else {
         m as f64 * POW10[e as usize]
     };
-    Some((if neg { -v } else { v }, i))
+    Some((f64::from_bits(v.to_bits() | u64::from(neg) << 63), i))
 }
 
 #[cfg(test)]
@@ -151,6 +154,45 @@ mod tests {
                 check(&format!("{:.6e}", v));
                 check(&format!("{:.5}", (s % 100_000) as f64 * 1.37));
             }
+        }
+    }
+
+    #[test]
+    fn printf_forms_and_edges() {
+        let mut s = 0x9e37_79b9_u64;
+        for _ in 0..20_000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let mag = 10f64.powi((s >> 40) as i32 % 40 - 20);
+            let v = (s >> 11) as f64 / (1u64 << 53) as f64 * mag;
+            let v = if s & 1 == 0 { v } else { -v };
+            for digits in [6, 12, 17] {
+                check(&crate::dump::write::c_general(v, digits));
+            }
+            check(&crate::dump::write::c_exp(v, 16));
+        }
+        for t in [
+            "-0.0218306",
+            "-0.000302523",
+            "-2.54757e-13",
+            "-1.37981e-22",
+            "-0",
+            "-123456789.123456789",
+            "-1234567890123456789",
+            "-12345678901234567890",
+            "-0.30000000000000004",
+            "-1.5e-0005",
+            "+2.5",
+        ] {
+            check(t);
+        }
+        let (v, used) = parse_f64(b"-1.5e+02   \n").unwrap();
+        assert_eq!((v, used), (-150.0, 8));
+        let (v, used) = parse_f64(b"-0 \t").unwrap();
+        assert!(v == 0.0 && v.is_sign_negative() && used == 2);
+        for s in ["-nan", "+inf", "-1e400"] {
+            assert!(parse_f64(s.as_bytes()).is_none(), "{s}");
         }
     }
 
