@@ -9,8 +9,8 @@ bidisperse grains through a smooth kinematic flow, and the `scene.toml` that des
 Made once in $ESPM_BENCH_DIR (default: `espm-pipeline-bench` in the system temp dir), kept.
 
 Timed, interleaved, PASSES times each (default 3), medians quoted:
-- `espm-post DIR --out TMP` (release build, RAYON_NUM_THREADS=2): wall, CPU (user + sys) and
-  peak RSS from wait4;
+- `espm-post DIR --out TMP` (release build, RAYON_NUM_THREADS=2): wall, and CPU (user + sys)
+  and peak RSS from GNU time (`apt-get install time`);
 - pandas.read_csv(sep=' ', engine='c', skiprows=9, header=None) over the same files, parse
   only, in 1 process and in 2 processes (a warm pool, one file per task): wall and CPU.
 Prints MB/s, grain-frames/s, the wall and CPU ratios and espm's peak memory.
@@ -167,17 +167,19 @@ def espm_post():
 
 
 def run_espm(binary, out):
-    """One `espm-post DIR --out OUT`: (wall s, CPU s, peak MB, its summary)."""
+    """One `espm-post DIR --out OUT`: (wall s, CPU s, peak MB, its summary). CPU and peak RSS
+    come from GNU time, which forks a small process: a child forked from this Python (pandas
+    loaded) would count the parent's pages in its peak RSS."""
     env = dict(os.environ, RAYON_NUM_THREADS="2")
-    t = time.perf_counter()
-    p = subprocess.Popen([binary, DIR, "--out", out], stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, env=env, text=True)
-    text = p.stdout.read()
-    _, status, ru = os.wait4(p.pid, 0)
-    wall = time.perf_counter() - t
-    if status != 0:
-        sys.exit(f"espm-post failed:\n{text}")
-    return wall, ru.ru_utime + ru.ru_stime, ru.ru_maxrss / 1024, text
+    with tempfile.NamedTemporaryFile("r", suffix=".time") as usage:
+        cmd = ["/usr/bin/time", "-o", usage.name, "-f", "%U %S %M", binary, DIR, "--out", out]
+        t = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, env=env, text=True)
+        wall = time.perf_counter() - t
+        if p.returncode != 0:
+            sys.exit(f"espm-post failed:\n{p.stdout}{p.stderr}")
+        user, sys_s, peak_kb = usage.read().split()[-3:]
+    return wall, float(user) + float(sys_s), float(peak_kb) / 1024, p.stdout
 
 
 def parse(path):

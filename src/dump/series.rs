@@ -216,16 +216,14 @@ impl DumpSeries {
             path: src.path.clone(),
             source,
         };
-        text.clear();
-        text.resize(at.len as usize, 0);
         if !src.gzip {
             let mut f = File::open(&src.path).map_err(io_err)?;
             f.seek(SeekFrom::Start(at.offset)).map_err(io_err)?;
-            return f.read_exact(text).map_err(io_err);
+            return read_len(f, at.len, text).map_err(io_err);
         }
         let mut cursor = self.cursor(src, at.offset).map_err(io_err)?;
         skip_bytes(&mut cursor.1, at.offset - cursor.0).map_err(io_err)?;
-        cursor.1.read_exact(text).map_err(io_err)?;
+        read_len(&mut cursor.1, at.len, text).map_err(io_err)?;
         cursor.0 = at.offset + at.len;
         if cursor.0 < src.text_len {
             let mut pool = src.cursors.lock().unwrap_or_else(|e| e.into_inner());
@@ -259,6 +257,16 @@ fn parse_error(path: &Path, source: ParseError) -> DumpError {
 
 fn gz_reader(f: File) -> GzReader {
     BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f))
+}
+
+/// Reads exactly `n` bytes into `text` (emptied first), without zeroing its buffer first.
+fn read_len(r: impl Read, n: u64, text: &mut Vec<u8>) -> io::Result<()> {
+    text.clear();
+    text.reserve_exact(n as usize);
+    if r.take(n).read_to_end(text)? as u64 != n {
+        return Err(io::ErrorKind::UnexpectedEof.into());
+    }
+    Ok(())
 }
 
 /// Reads and drops `n` bytes.
