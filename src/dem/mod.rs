@@ -85,7 +85,8 @@ pub struct DemSettings {
     /// paper's depth of cut.
     #[serde(default = "defaults::bed_height")]
     pub bed_height: f64,
-    /// Time the poured grains are given to fall and settle before the plough starts.
+    /// Time the poured grains are given to fall and settle before the plough starts (a bed
+    /// 6 high needs about 8: 3 to fall, 5 for the surface avalanches to stop).
     #[serde(default = "defaults::settle_time")]
     pub settle_time: f64,
     /// Distance the plough travels.
@@ -105,7 +106,10 @@ pub struct DemSettings {
     /// Verlet skin in units of the smallest grain diameter.
     #[serde(default = "defaults::skin")]
     pub skin: f64,
-    /// Let grains at rest sleep (not integrated until touched by a moving body).
+    /// Let grains at rest sleep (not integrated until touched by a moving body). Measured on
+    /// the demo scene (1 thread, CPU time): settling 25.2 s → 14.2 s, ploughing the same bed
+    /// 11.7 s → 10.4 s; the mean plough force over the 200 frames moved from F_x = −1392 ± 196
+    /// to −1572 ± 195 (standard errors of the instantaneous frame values): no significant change.
     #[serde(default)]
     pub sleep: bool,
     /// Sleep threshold speed, in units of √(g d_large).
@@ -135,7 +139,7 @@ mod defaults {
         20.0
     }
     pub fn settle_time() -> f64 {
-        8.0
+        10.0
     }
     pub fn travel() -> f64 {
         40.0

@@ -178,14 +178,45 @@ impl Figure for LineFigure<'_> {
                 }))?;
             }
         }
+        let points = series.iter().flat_map(|s| s.points.iter().copied());
         chart
             .configure_series_labels()
+            .position(legend_corner(points, xs, ys))
             .label_font((FONT, 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()?;
         Ok(())
     }
+}
+
+/// The corner of the plot area holding the fewest points (the outer 40% × 40% of each
+/// side), where the legend hides the least; ties go to the upper right.
+fn legend_corner(
+    points: impl Iterator<Item = (f64, f64)>,
+    xs: (f64, f64),
+    ys: (f64, f64),
+) -> SeriesLabelPosition {
+    let mut count = [0usize; 4]; // upper right, upper left, lower right, lower left
+    for (x, y) in points {
+        let fx = (x - xs.0) / (xs.1 - xs.0);
+        let fy = (y - ys.0) / (ys.1 - ys.0);
+        let (right, left, up, low) = (fx > 0.6, fx < 0.4, fy > 0.6, fy < 0.4);
+        for (k, inside) in [right && up, left && up, right && low, left && low]
+            .into_iter()
+            .enumerate()
+        {
+            count[k] += inside as usize;
+        }
+    }
+    let best = (0..4).min_by_key(|&k| count[k]).unwrap_or(0);
+    [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::LowerLeft,
+    ][best]
+        .clone()
 }
 
 /// A tornado chart: per knob, the relative change of a result (in %) when the knob moves to
@@ -270,6 +301,9 @@ impl Figure for TornadoFigure<'_> {
 pub fn scatter(stem: &Path, labels: &Labels, series: &[Labelled]) -> anyhow::Result<Vec<PathBuf>> {
     let xs = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
     let ys = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.1)));
+    // room on the right and at the top for the points' labels
+    let xs = (xs.0, xs.1 + 0.15 * (xs.1 - xs.0));
+    let ys = (ys.0, ys.1 + 0.05 * (ys.1 - ys.0));
     render(
         stem,
         &ScatterFigure {
@@ -325,16 +359,16 @@ impl Figure for ScatterFigure<'_> {
                 )?
                 .label(name)
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            // labels beside their markers (8 px right, 16 px up), not on them
             chart.draw_series(pts.iter().map(|p| {
-                Text::new(
-                    p.2.clone(),
-                    (p.0, p.1),
-                    (FONT, 13).into_font().color(&colour),
-                )
+                EmptyElement::at((p.0, p.1))
+                    + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
             }))?;
         }
+        let points = series.iter().flat_map(|s| s.1.iter().map(|p| (p.0, p.1)));
         chart
             .configure_series_labels()
+            .position(legend_corner(points, xs, ys))
             .label_font((FONT, 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
@@ -352,6 +386,24 @@ fn cell(grid: &Grid, ix: usize, iy: usize) -> [(f64, f64); 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_legend_goes_where_the_points_are_not() {
+        // one series along the top, one falling to the lower right (as in the sweep)
+        let falling = [
+            (0.0, 10.0),
+            (1.0, 9.5),
+            (2.0, 9.0),
+            (3.0, 10.0),
+            (3.0, 0.0),
+            (2.0, 4.0),
+        ];
+        let pos = legend_corner(falling.into_iter(), (0.0, 3.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::LowerLeft), "{pos:?}");
+        let rising = falling.map(|(x, y)| (x, 10.0 - y));
+        let pos = legend_corner(rising.into_iter(), (0.0, 3.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::UpperLeft), "{pos:?}");
+    }
 
     #[test]
     fn line_chart_writes_png_and_svg() {
