@@ -2,8 +2,9 @@
 //! an exact answer: P = ρ g cos θ (h − z) and τ = ρ g sin θ (h − z) (B 1).
 //!
 //! Inputs: a binned field in the frame of the base (x along the slope, y = z normal to it,
-//! gravity g (sin θ, −cos θ)), periodic in x. Each row is pooled over x into a profile u(z),
-//! v(z), solid fraction φ(z); u and v are smoothed by R's `smooth.spline` along z and
+//! gravity g (sin θ, −cos θ)), periodic in x with period l. Each row is pooled over x into a
+//! profile u(z), v(z), solid fraction φ(z) (the row's grain area over l h, so that the two
+//! half-covered edge columns of a periodic box count once); u and v are smoothed by R's `smooth.spline` along z and
 //! differentiated, giving D = [[0, u'/2], [u'/2, v']] and a = (u' v, v' v). The flow's top h is
 //! where φ first reaches half the bulk φ_b scanning down (as DESIGN §4.7 finds a free
 //! surface); ρ = grain density × φ_b. The momentum balance normal to the base, with
@@ -32,9 +33,10 @@ pub struct Profile {
     pub count: Vec<u64>,
 }
 
-/// Pools every row of the first window over x (sample-weighted velocities, mean solid
-/// fraction over the row's columns).
-pub fn profile(field: &BinnedField) -> Profile {
+/// Pools every row of the first window over x: sample-weighted velocities, and the solid
+/// fraction Σ_columns φ h / `length` (the row's grain area over its area l h; the grid's
+/// columns may overhang the period, e.g. the half cells at x = 0 and x = l).
+pub fn profile(field: &BinnedField, length: f64) -> Profile {
     let g = &field.grid;
     let w = &field.windows[0];
     let mut p = Profile {
@@ -59,7 +61,7 @@ pub fn profile(field: &BinnedField) -> Profile {
             p.z.push(g.y(iy));
             p.u.push(su / n as f64);
             p.v.push(sv / n as f64);
-            p.solid_fraction.push(sf / g.nx as f64);
+            p.solid_fraction.push(sf * g.h / length);
             p.count.push(n);
         }
     }
@@ -89,6 +91,9 @@ pub struct Stresses {
     pub shear_exact: Vec<f64>,
     pub dxy_hat: Vec<f64>,
     pub dyy_hat: Vec<f64>,
+    /// The profile's u (unsmoothed) and solid fraction.
+    pub u: Vec<f64>,
+    pub solid_fraction: Vec<f64>,
     /// Flow thickness h, bulk solid fraction φ_b, bulk density ρ, k and the φ it implies.
     pub h: f64,
     pub phi_b: f64,
@@ -211,12 +216,74 @@ pub fn stresses(p: &Profile, inc: &Incline) -> Result<Stresses, InclineError> {
         shear,
         dxy_hat: dxy,
         dyy_hat: dyy,
+        u: p.u.clone(),
+        solid_fraction: p.solid_fraction.clone(),
         h,
         phi_b,
         rho,
         k,
         phi_deg: sin_phi.asin().to_degrees(),
     })
+}
+
+/// How ESPM's stresses agree with (B 1) over the middle 80% of the depth (0.1 h ≤ z ≤ 0.9 h).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Agreement {
+    pub z_lo: f64,
+    pub z_hi: f64,
+    /// Rows compared.
+    pub rows: usize,
+    /// Largest |P/P_exact − 1| and |τ/τ_exact − 1|.
+    pub normal_error: f64,
+    pub shear_error: f64,
+    /// Mean of τ/P over the rows, its largest deviation |τ/P / tan θ − 1|, and tan θ.
+    pub ratio_mean: f64,
+    pub ratio_error: f64,
+    pub tan_theta: f64,
+}
+
+/// The agreement of `s` with (B 1) for an incline of `theta_deg`.
+pub fn agreement(s: &Stresses, theta_deg: f64) -> Agreement {
+    let (z_lo, z_hi) = (0.1 * s.h, 0.9 * s.h);
+    let tan = theta_deg.to_radians().tan();
+    let rows: Vec<usize> = (0..s.z.len())
+        .filter(|&i| s.z[i] >= z_lo && s.z[i] <= z_hi)
+        .collect();
+    let worst = |f: &dyn Fn(usize) -> f64| rows.iter().map(|&i| f(i).abs()).fold(0.0, f64::max);
+    let ratio = |i: usize| s.shear[i] / s.normal[i];
+    Agreement {
+        z_lo,
+        z_hi,
+        rows: rows.len(),
+        normal_error: worst(&|i| s.normal[i] / s.normal_exact[i] - 1.0),
+        shear_error: worst(&|i| s.shear[i] / s.shear_exact[i] - 1.0),
+        ratio_mean: rows.iter().map(|&i| ratio(i)).sum::<f64>() / rows.len().max(1) as f64,
+        ratio_error: worst(&|i| ratio(i) / tan - 1.0),
+        tan_theta: tan,
+    }
+}
+
+impl std::fmt::Display for Agreement {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "over the middle 80% of the depth ({:.2} ≤ z ≤ {:.2}, {} rows):",
+            self.z_lo, self.z_hi, self.rows
+        )?;
+        writeln!(
+            f,
+            "  P within {:.2}% of ρ g cos θ (h − z), τ within {:.2}% of ρ g sin θ (h − z)",
+            100.0 * self.normal_error,
+            100.0 * self.shear_error
+        )?;
+        write!(
+            f,
+            "  τ/P = {:.4} on average (tan θ = {:.4}), every row within {:.2}% of tan θ",
+            self.ratio_mean,
+            self.tan_theta,
+            100.0 * self.ratio_error
+        )
+    }
 }
 
 /// p from p(h) = 0 down the column: p' = b p + c with b = k (D̂yy)'/(1 − k D̂yy) and

@@ -12,7 +12,8 @@ fn config(law: ContactLaw, gravity: f64, dt: f64, walls: Vec<Wall>) -> Config {
     Config {
         law,
         density: 1.2764,
-        gravity,
+        gravity: [0.0, -gravity],
+        period: None,
         dt,
         rotation: false,
         walls,
@@ -276,5 +277,45 @@ fn simulate_refuses_unknown_engines() {
     assert!(
         err.contains("unknown engine") && err.contains("builtin"),
         "{err}"
+    );
+}
+
+#[test]
+fn discs_touching_across_a_periodic_boundary_repel_and_wrap() {
+    let law = ContactLaw::new(1e6, 1e6, 0.3, 0.5);
+    let l = 10.0;
+    let mut cfg = config(law, 0.0, 1e-5, vec![]);
+    cfg.period = Some(l);
+    // overlapping by 0.01 through x = 0 ≡ l; the right one also drifts across the boundary
+    let bodies = [
+        disc(1, 0.3, [0.295, 1.0], [0.0, 0.0]),
+        disc(2, 0.3, [l - 0.295, 1.0], [0.5, 0.0]),
+    ];
+    let mut sys = System::new(cfg, &bodies).unwrap();
+    assert!(sys.force(0)[0] > 0.0 && sys.force(1)[0] < 0.0);
+    assert_eq!(sys.force(0)[0], -sys.force(1)[0]);
+    sys.run(20_000).unwrap();
+    // apart again, momentum conserved, both inside [0, l)
+    let p: f64 = (0..2).map(|i| sys.mass(i) * sys.vel(i)[0]).sum();
+    assert!((p - sys.mass(1) * 0.5).abs() < 1e-12);
+    for i in 0..2 {
+        let x = sys.pos(i)[0];
+        assert!((0.0..l).contains(&x), "body {i} at {x}");
+    }
+    assert!(sys.vel(0)[0] > 0.0, "the left disc was pushed forward");
+}
+
+#[test]
+fn a_free_disc_on_an_incline_accelerates_along_the_tilted_gravity() {
+    let law = ContactLaw::new(1e6, 1e6, 0.3, 0.5);
+    let theta = 22f64.to_radians();
+    let mut cfg = config(law, 1.0, 1e-4, vec![]);
+    cfg.gravity = [theta.sin(), -theta.cos()];
+    let mut sys = System::new(cfg, &[disc(1, 0.3, [0.0, 50.0], [0.0, 0.0])]).unwrap();
+    sys.run(10_000).unwrap();
+    let v = sys.vel(0);
+    assert!(
+        (v[0] - theta.sin()).abs() < 1e-9 && (v[1] + theta.cos()).abs() < 1e-9,
+        "{v:?}"
     );
 }

@@ -8,6 +8,7 @@ pub mod crosscheck;
 pub mod deck;
 pub mod demo;
 pub mod field;
+pub mod inclined;
 pub mod pipeline;
 pub mod psi;
 pub mod sensitivity;
@@ -58,6 +59,9 @@ pub enum Command {
     Psi(psi::Args),
     /// One scene on the built-in DEM and on LIGGGHTS, ESPM on both: e_rel of D and the forces.
     Crosscheck(crosscheck::Args),
+    /// The inclined-plane check (Appendix B): a steady built-in DEM flow, ESPM's P and τ
+    /// against (B 1).
+    Inclined(inclined::Args),
 }
 
 /// Runs the command line's request.
@@ -78,5 +82,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Tradeoff(a)) => tradeoff::run(a),
         Some(Command::Psi(a)) => psi::run(a),
         Some(Command::Crosscheck(args)) => crosscheck::run(args),
+        Some(Command::Inclined(a)) => inclined::run(a),
     }
 }

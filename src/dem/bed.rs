@@ -62,6 +62,16 @@ pub fn counts(fractions: &[f64], total: usize) -> Vec<usize> {
     n
 }
 
+/// Number-mean grain mass ρ π d²/4.
+pub fn grain_mass_mean(scene: &Scene) -> f64 {
+    let g = &scene.grains;
+    g.diameters
+        .iter()
+        .zip(&g.fractions)
+        .map(|(d, f)| f * g.density * std::f64::consts::PI * d * d / 4.0)
+        .sum()
+}
+
 /// Number of grains of the pour: bed_length · bed_height · 0.82 / mean grain area.
 pub fn grain_count(scene: &Scene) -> usize {
     let g = &scene.grains;
@@ -92,6 +102,70 @@ pub fn container(length: f64) -> Vec<Wall> {
     ]
 }
 
+/// The walls of a scene: the container's, without the side walls when x is periodic and
+/// without the base wall under a rough base.
+pub fn walls(scene: &Scene) -> Vec<Wall> {
+    let d = &scene.dem;
+    container(d.bed_length)
+        .into_iter()
+        .filter(|w| {
+            let side = w.normal[0] != 0.0;
+            !(side && d.periodic || !side && d.base_roughness > 0.0)
+        })
+        .collect()
+}
+
+/// Gravity of a scene: g (sin θ, −cos θ) with θ = `dem.incline_deg` (0: −g ŷ).
+pub fn gravity(scene: &Scene) -> [f64; 2] {
+    let t = scene.dem.incline_deg.to_radians();
+    [scene.gravity * t.sin(), -scene.gravity * t.cos()]
+}
+
+/// Radius of the rough base's discs (0 for a flat base).
+pub fn base_radius(scene: &Scene) -> f64 {
+    0.5 * scene.dem.base_roughness * scene.large_diameter()
+}
+
+/// The rough base: `n = ⌊L / D⌋` fixed discs of diameter D = `base_roughness` × d_large,
+/// centres (k + ½) L/n on y = 0 (touching, or nearly: the gap L/n − D is below D/n), at rest,
+/// of atom type `grains.wall_types[0]`, ids from `first_id`. Empty for a flat base.
+pub fn rough_base(scene: &Scene, first_id: u64) -> Result<Vec<Body>, DemError> {
+    let r = base_radius(scene);
+    if r == 0.0 {
+        return Ok(Vec::new());
+    }
+    let kind = *scene
+        .grains
+        .wall_types
+        .first()
+        .ok_or_else(|| DemError::Setting {
+            key: "grains.wall_types".into(),
+            message: "is empty: the rough base (dem.base_roughness > 0) takes its first type"
+                .into(),
+        })?;
+    let grain_types: Vec<i64> = (0..scene.grains.diameters.len())
+        .map(|k| grain_type(k, scene.plough.atom_type))
+        .collect();
+    if grain_types.contains(&kind) {
+        return Err(DemError::Setting {
+            key: "grains.wall_types".into(),
+            message: format!("type {kind} of the rough base is a grain type ({grain_types:?})"),
+        });
+    }
+    let length = scene.dem.bed_length;
+    let n = ((length / (2.0 * r)).floor() as usize).max(1);
+    Ok((0..n)
+        .map(|k| Body {
+            id: first_id + k as u64,
+            kind,
+            radius: r,
+            pos: [(k as f64 + 0.5) * length / n as f64, 0.0],
+            vel: [0.0; 2],
+            driven: true,
+        })
+        .collect())
+}
+
 /// The system configuration of a scene (walls of the container, sleeping per `[dem]`).
 pub fn config(scene: &Scene) -> Config {
     let d = &scene.dem;
@@ -108,10 +182,11 @@ pub fn config(scene: &Scene) -> Config {
     Config {
         law: ContactLaw::from_grains(&scene.grains),
         density: scene.grains.density,
-        gravity: scene.gravity,
+        gravity: gravity(scene),
+        period: d.periodic.then_some(d.bed_length),
         dt: scene.dt,
         rotation: scene.grains.rotation,
-        walls: container(d.bed_length),
+        walls: walls(scene),
         skin: d.skin * d_small,
         sleep,
     }
@@ -121,9 +196,10 @@ pub fn config(scene: &Scene) -> Config {
 const LOOSE_FRACTION: f64 = 0.45;
 
 /// The grains of the pour: random sequential placement without overlaps in the container's
-/// width, from the base up to the height that gives a solid fraction of 0.45 (raised by 5%
-/// whenever a grain finds no room in 1000 tries), random sizes in exact proportions, small
-/// random velocities; all from `dem.seed`. Ids 1…N from the bottom up.
+/// width, from the base (the top of a rough base's discs) up to the height that gives a solid
+/// fraction of 0.45 (raised by 5% whenever a grain finds no room in 1000 tries), random sizes
+/// in exact proportions, small random velocities; all from `dem.seed`. Ids 1…N from the
+/// bottom up.
 pub fn pour(scene: &Scene) -> Vec<Body> {
     let (g, d) = (&scene.grains, &scene.dem);
     let total = grain_count(scene);
@@ -139,6 +215,7 @@ pub fn pour(scene: &Scene) -> Vec<Body> {
         .map(|&k| std::f64::consts::PI * g.diameters[k].powi(2) / 4.0)
         .sum();
     let mut height = area / (LOOSE_FRACTION * d.bed_length);
+    let floor = base_radius(scene);
     let mut grid = Placement::new(d.bed_length, scene.large_diameter());
     let v0 = 0.1 * (scene.gravity * scene.large_diameter()).sqrt();
     let mut placed: Vec<(usize, [f64; 2])> = Vec::with_capacity(total);
@@ -150,14 +227,14 @@ pub fn pour(scene: &Scene) -> Vec<Body> {
                     rng.random_range(r..d.bed_length - r),
                     rng.random_range(r..height.max(2.0 * r) - r + 1e-12),
                 ];
-                grid.free(p, r).then_some(p)
+                grid.free(p, r).then_some([p[0], p[1] + floor])
             });
             match tries {
                 Some(p) => break p,
                 None => height *= 1.05,
             }
         };
-        grid.insert(pos, r);
+        grid.insert([pos[0], pos[1] - floor], r);
         placed.push((k, pos));
     }
     placed.sort_by(|a, b| a.1[1].total_cmp(&b.1[1]).then(a.1[0].total_cmp(&b.1[0])));
@@ -392,6 +469,9 @@ pub fn bed_key(scene: &Scene) -> String {
         sleep: bool,
         sleep_speed: f64,
         sleep_time: f64,
+        periodic: bool,
+        incline_deg: f64,
+        base_roughness: f64,
         grains: &'a crate::scene::Grains,
     }
     let d = &scene.dem;
@@ -408,6 +488,9 @@ pub fn bed_key(scene: &Scene) -> String {
         sleep: d.sleep,
         sleep_speed: d.sleep_speed,
         sleep_time: d.sleep_time,
+        periodic: d.periodic,
+        incline_deg: d.incline_deg,
+        base_roughness: d.base_roughness,
         grains: &scene.grains,
     };
     toml::to_string(&key).expect("a bed key always serialises")

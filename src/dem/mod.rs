@@ -16,9 +16,15 @@
 //! side walls x = 0 and x = `bed_length`, open at the top; walls act on grains only and carry
 //! the same contact law with m_eff = m of the grain. Grain types are 1, 2, … by diameter index,
 //! skipping the plough's type. Time and steps in the dumps count from the plough's start.
+//!
+//! The inclined-plane flow of the paper's Appendix B (`incline`) uses three more keys: x
+//! periodic over `bed_length` instead of side walls (`periodic`), gravity g (sin θ, −cos θ) in
+//! the frame of the base (`incline_deg`: x down the slope, y normal to it), and a rough base of
+//! fixed discs in place of the base wall (`base_roughness`).
 
 pub mod bed;
 pub mod demo;
+pub mod incline;
 pub mod law;
 pub mod neighbours;
 pub mod output;
@@ -27,6 +33,7 @@ pub mod run;
 pub mod system;
 
 pub use demo::demo_scene;
+pub use incline::{InclineReport, incline_scene, run_incline};
 pub use run::{RunOptions, RunReport, StageStats, simulate};
 pub use system::{Body, Config, SleepRule, System, Wall};
 
@@ -125,6 +132,21 @@ pub struct DemSettings {
     /// ~/.cache/espm/beds), "off", or a directory.
     #[serde(default = "defaults::bed_cache")]
     pub bed_cache: String,
+    /// x periodic with period `bed_length` (no side walls); positions in [0, bed_length).
+    #[serde(default)]
+    pub periodic: bool,
+    /// Inclination θ of the base in degrees: gravity is g (sin θ, −cos θ) in the base's frame
+    /// (x down the slope, y normal to it). 0: the plough scene's −g ŷ.
+    #[serde(default)]
+    pub incline_deg: f64,
+    /// A rough base: a row of touching fixed discs (Silbert et al. 2001's rough base, as a
+    /// single row) of diameter `base_roughness` × the large grain diameter, centres on y = 0,
+    /// of atom type `grains.wall_types[0]`, in place of the base wall. 0: the flat base wall.
+    #[serde(default)]
+    pub base_roughness: f64,
+    /// Time dumped after the run-up of a flow without plough (the inclined plane), once steady.
+    #[serde(default = "defaults::sample_time")]
+    pub sample_time: f64,
 }
 
 fn default_seed() -> u64 {
@@ -155,6 +177,9 @@ mod defaults {
     }
     pub fn sleep_time() -> f64 {
         0.05
+    }
+    pub fn sample_time() -> f64 {
+        20.0
     }
     pub fn bed_cache() -> String {
         "auto".to_string()
@@ -187,6 +212,14 @@ impl DemSettings {
         positive("dem.skin", self.skin)?;
         positive("dem.sleep_speed", self.sleep_speed)?;
         positive("dem.sleep_time", self.sleep_time)?;
+        if !(self.incline_deg.is_finite() && (0.0..90.0).contains(&self.incline_deg)) {
+            return Err((
+                "dem.incline_deg".into(),
+                format!("{} is not in [0, 90)", self.incline_deg),
+            ));
+        }
+        non_negative("dem.base_roughness", self.base_roughness)?;
+        non_negative("dem.sample_time", self.sample_time)?;
         if self.bed_cache.is_empty() {
             return Err((
                 "dem.bed_cache".into(),
@@ -215,6 +248,8 @@ mod tests {
         assert_eq!(key_of("[dem]\nskin = -1.0"), "dem.skin");
         assert_eq!(key_of("[dem]\nbed_cache = \"\""), "dem.bed_cache");
         assert_eq!(key_of("[dem]\ntravel = nan"), "dem.travel");
+        assert_eq!(key_of("[dem]\nincline_deg = 90.0"), "dem.incline_deg");
+        assert_eq!(key_of("[dem]\nbase_roughness = -1.0"), "dem.base_roughness");
     }
 
     #[test]

@@ -4,7 +4,12 @@
 //! the bodies within r_i + r_j + skin (a full list: each pair appears from both sides, so that
 //! forces are gathered per body, never scattered, and sums do not depend on thread
 //! scheduling), with the tangential history of each entry carried over from the previous list.
-//! Driven–driven pairs are excluded. Cost O(N): cells of side 2 r_max + skin, 3×3 stencil.
+//! Driven–driven pairs are excluded. Cost O(N): cells of side at least 2 r_max + skin, 3×3
+//! stencil. With a periodic x axis of period L (positions in [0, L)) the cells tile [0, L)
+//! exactly, the stencil wraps around, and distances take the nearest image (L must exceed
+//! twice the cut-off, which [`System::new`](super::System::new) checks).
+
+use super::system::nearest;
 
 use rayon::prelude::*;
 
@@ -46,14 +51,16 @@ const BUILD_CHUNK: usize = 256;
 /// A uniform grid of cells over the bodies' bounding box, items sorted by cell (stable).
 struct Cells {
     lo: [f64; 2],
-    side: f64,
+    side: [f64; 2],
     dims: [usize; 2],
+    /// x wraps around (the cells tile [0, L)).
+    periodic: bool,
     start: Vec<usize>,
     items: Vec<u32>,
 }
 
 impl Cells {
-    fn new(pos: &[[f64; 2]], side: f64) -> Cells {
+    fn new(pos: &[[f64; 2]], side: f64, period: Option<f64>) -> Cells {
         let mut lo = [f64::INFINITY; 2];
         let mut hi = [f64::NEG_INFINITY; 2];
         for p in pos {
@@ -62,11 +69,18 @@ impl Cells {
                 hi[a] = hi[a].max(p[a]);
             }
         }
-        let dims = [0, 1].map(|a| (((hi[a] - lo[a]) / side) as usize + 1).max(1));
+        let mut dims = [0, 1].map(|a| (((hi[a] - lo[a]) / side) as usize + 1).max(1));
+        let mut sides = [side; 2];
+        if let Some(l) = period {
+            lo[0] = 0.0;
+            dims[0] = ((l / side) as usize).max(1);
+            sides[0] = l / dims[0] as f64;
+        }
         let mut cells = Cells {
             lo,
-            side,
+            side: sides,
             dims,
+            periodic: period.is_some(),
             start: vec![0; dims[0] * dims[1] + 1],
             items: vec![0; pos.len()],
         };
@@ -86,7 +100,27 @@ impl Cells {
     }
 
     fn coord(&self, p: &[f64; 2]) -> [usize; 2] {
-        [0, 1].map(|a| (((p[a] - self.lo[a]) / self.side) as usize).min(self.dims[a] - 1))
+        [0, 1]
+            .map(|a| (((p[a] - self.lo[a]) / self.side[a]).max(0.0) as usize).min(self.dims[a] - 1))
+    }
+
+    /// The column ranges (inclusive) of the stencil around column `cx`: one contiguous range,
+    /// or with wrapping up to three (each column once).
+    fn columns(&self, cx: usize) -> [Option<(usize, usize)>; 3] {
+        let n = self.dims[0];
+        if !self.periodic {
+            return [
+                Some((cx.saturating_sub(1), (cx + 1).min(n - 1))),
+                None,
+                None,
+            ];
+        }
+        if n < 3 {
+            return [Some((0, n - 1)), None, None];
+        }
+        let left = (cx + n - 1) % n;
+        let right = (cx + 1) % n;
+        [Some((left, left)), Some((cx, cx)), Some((right, right))]
     }
 
     fn key(&self, p: &[f64; 2]) -> usize {
@@ -105,6 +139,8 @@ pub struct BuildInput<'a> {
     pub skin: f64,
     /// Keep tangential histories (the law has friction).
     pub history: bool,
+    /// Period of a periodic x axis (positions in [0, L)).
+    pub period: Option<f64>,
 }
 
 impl NeighbourList {
@@ -112,7 +148,7 @@ impl NeighbourList {
     pub fn build(input: &BuildInput, old: &NeighbourList) -> NeighbourList {
         let n = input.pos.len();
         let r_max = input.radius.iter().cloned().fold(0.0, f64::max);
-        let cells = Cells::new(input.pos, 2.0 * r_max + input.skin);
+        let cells = Cells::new(input.pos, 2.0 * r_max + input.skin, input.period);
         let parts: Vec<Rows> = (0..n.div_ceil(BUILD_CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -153,25 +189,13 @@ impl NeighbourList {
         let first = rows.nbr.len();
         let y0 = c[1].saturating_sub(1);
         let y1 = (c[1] + 1).min(cells.dims[1] - 1);
-        let x0 = c[0].saturating_sub(1);
-        let x1 = (c[0] + 1).min(cells.dims[0] - 1);
+        let columns = cells.columns(c[0]);
         for cy in y0..=y1 {
             let base = cy * cells.dims[0];
-            let items = &cells.items[cells.start[base + x0]..cells.start[base + x1 + 1]];
-            for &k in items {
-                let k = k as usize;
-                if k == i || (input.driven[i] && input.driven[k]) {
-                    continue;
-                }
-                let q = input.pos[k];
-                let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
-                let cut = input.radius[i] + input.radius[k] + input.skin;
-                if dx * dx + dy * dy < cut * cut {
-                    rows.nbr.push(k as u32);
-                    rows.pair.push(PairConst {
-                        rs: input.radius[i] + input.radius[k],
-                        sqrt_meff: (1.0 / (input.inv_mass[i] + input.inv_mass[k])).sqrt(),
-                    });
+            for &(x0, x1) in columns.iter().flatten() {
+                let items = &cells.items[cells.start[base + x0]..cells.start[base + x1 + 1]];
+                for &k in items {
+                    Self::consider(i, k as usize, input, rows);
                 }
             }
         }
@@ -182,6 +206,24 @@ impl NeighbourList {
             }
         }
         rows.len.push(rows.nbr.len() - first);
+    }
+
+    /// Lists k as a neighbour of i when within the cut-off.
+    #[inline(always)]
+    fn consider(i: usize, k: usize, input: &BuildInput, rows: &mut Rows) {
+        if k == i || (input.driven[i] && input.driven[k]) {
+            return;
+        }
+        let (p, q) = (input.pos[i], input.pos[k]);
+        let (dx, dy) = (nearest(p[0] - q[0], input.period), p[1] - q[1]);
+        let cut = input.radius[i] + input.radius[k] + input.skin;
+        if dx * dx + dy * dy < cut * cut {
+            rows.nbr.push(k as u32);
+            rows.pair.push(PairConst {
+                rs: input.radius[i] + input.radius[k],
+                sqrt_meff: (1.0 / (input.inv_mass[i] + input.inv_mass[k])).sqrt(),
+            });
+        }
     }
 
     /// The tangential history of the pair (i, k), 0 when the pair was not listed.
@@ -212,8 +254,8 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    #[test]
-    fn the_list_holds_exactly_the_pairs_within_the_cutoff() {
+    /// The list against a brute-force search, walls or periodic in x.
+    fn check_against_brute_force(period: Option<f64>) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let n = 500;
         let pos: Vec<[f64; 2]> = (0..n)
@@ -231,21 +273,38 @@ mod tests {
             driven: &driven,
             skin: 0.1,
             history: false,
+            period,
         };
         let list = NeighbourList::build(&input, &NeighbourList::default());
+        let mut across = 0;
         for i in 0..n {
             let mut want: Vec<u32> = (0..n)
                 .filter(|&k| {
-                    let d =
-                        ((pos[i][0] - pos[k][0]).powi(2) + (pos[i][1] - pos[k][1]).powi(2)).sqrt();
+                    let dx = nearest(pos[i][0] - pos[k][0], period);
+                    let d = dx.hypot(pos[i][1] - pos[k][1]);
                     k != i && !(driven[i] && driven[k]) && d < radius[i] + radius[k] + 0.1
                 })
                 .map(|k| k as u32)
                 .collect();
+            across += want
+                .iter()
+                .filter(|&&k| (pos[i][0] - pos[k as usize][0]).abs() > 10.0)
+                .count();
             let mut got = list.nbr[list.start[i]..list.start[i + 1]].to_vec();
             want.sort();
             got.sort();
             assert_eq!(got, want, "body {i}");
         }
+        assert_eq!(across > 0, period.is_some(), "{across} pairs across x = 0");
+    }
+
+    #[test]
+    fn the_list_holds_exactly_the_pairs_within_the_cutoff() {
+        check_against_brute_force(None);
+    }
+
+    #[test]
+    fn a_periodic_list_holds_the_pairs_across_the_boundary() {
+        check_against_brute_force(Some(20.0));
     }
 }

@@ -6,7 +6,9 @@
 //!
 //! Values are rounded before writing so that files stay small: positions to 1e-6 (absolute),
 //! velocities, forces and pressures to 7 significant digits; radii exactly. The box is
-//! [0, bed_length] × [0, top] × [−0.5, 0.5] with boundary flags `ff fm pp`.
+//! [0, bed_length] × [min(0, lowest bottom), top] × [−0.5, 0.5] with boundary flags `ff fm pp`,
+//! or `pp fm pp` when x is periodic (positions then wrapped into [0, bed_length), so that the
+//! reader unwraps displacements across the boundary).
 
 use super::DemError;
 use super::bed::write_atomically;
@@ -44,15 +46,31 @@ pub fn frame(sys: &System, timestep: u64, length: f64) -> Frame {
     let top = (0..n)
         .map(|i| sys.pos(i)[1] + sys.radius(i))
         .fold(0.0, f64::max);
+    let bottom = (0..n)
+        .map(|i| sys.pos(i)[1] - sys.radius(i))
+        .fold(0.0, f64::min);
+    let x_bound = match sys.config().period {
+        Some(_) => (Boundary::Periodic, Boundary::Periodic),
+        None => (Boundary::Fixed, Boundary::Fixed),
+    };
+    // wrapped positions rounded up to the period itself belong at 0
+    let x_of = |i: usize| {
+        let x = round_fixed(sys.pos(i)[0]);
+        if sys.config().period == Some(x) {
+            0.0
+        } else {
+            x
+        }
+    };
     let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
     Frame {
         timestep,
         sim_box: SimBox {
-            lo: [0.0, 0.0, -0.5],
+            lo: [0.0, bottom, -0.5],
             hi: [length, top, 0.5],
             tilt: None,
             boundary: [
-                (Boundary::Fixed, Boundary::Fixed),
+                x_bound,
                 (Boundary::Fixed, Boundary::ShrinkMin),
                 (Boundary::Periodic, Boundary::Periodic),
             ],
@@ -61,7 +79,7 @@ pub fn frame(sys: &System, timestep: u64, length: f64) -> Frame {
         id: (0..n).map(|i| sys.id(i)).collect(),
         kind: (0..n).map(|i| sys.kind(i)).collect(),
         pos: [
-            col(&|i| round_fixed(sys.pos(i)[0])),
+            col(&x_of),
             col(&|i| round_fixed(sys.pos(i)[1])),
             vec![0.0; n],
         ],

@@ -92,6 +92,15 @@ pub fn check_scene(scene: &Scene) -> Vec<String> {
 /// Runs the scene into `dumpdir`.
 pub fn simulate(scene: &Scene, dumpdir: &Path, opts: &RunOptions) -> Result<RunReport, DemError> {
     let t0 = Instant::now();
+    let d = &scene.dem;
+    if d.periodic || d.incline_deg != 0.0 || d.base_roughness != 0.0 {
+        return Err(DemError::Setting {
+            key: "dem.incline_deg".into(),
+            message: "the plough run has walls and a flat base; a periodic, inclined or \
+                      rough-based scene is the inclined plane (`espm-post inclined --scene`)"
+                .into(),
+        });
+    }
     let mut warnings = check_scene(scene);
     if scene.plough.speed <= 0.0 && scene.dem.travel > 0.0 {
         return Err(DemError::Setting {
@@ -180,7 +189,7 @@ fn obtain_bed(
     Ok((poured, Some(stats), file))
 }
 
-fn bar(opts: &RunOptions, len: u64, what: &str) -> indicatif::ProgressBar {
+pub(crate) fn bar(opts: &RunOptions, len: u64, what: &str) -> indicatif::ProgressBar {
     if opts.progress {
         crate::progress::bar(len, what)
     } else {

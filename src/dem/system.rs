@@ -1,11 +1,17 @@
 //! Narrow phase and integration: the state of every disc, the contact forces gathered per
 //! body, and one velocity-Verlet step.
 //!
-//! Inputs: [`Body`]s (grains, and driven discs moved at constant velocity: the plough), planar
-//! [`Wall`]s, a [`Config`] (contact law of `law.rs`, density, gravity −g ŷ, Δt, rotation,
-//! skin, sleeping). Output per step n: positions x^n, velocities v^n, forces f^n (contact forces
-//! plus the weight −m g ŷ for grains; contact forces only for driven discs) and the per-body
-//! normal-force sum Σ_j F_n,ij used by the pressure of eq. 5.7.
+//! Inputs: [`Body`]s (grains, and driven discs moved at constant velocity: the plough, or a
+//! rough base at rest), planar [`Wall`]s, a [`Config`] (contact law of `law.rs`, density,
+//! gravity vector g (−g ŷ for the plough scene, g (sin θ, −cos θ) on an incline), Δt,
+//! rotation, skin, sleeping, an optional period in x). Output per step n: positions x^n,
+//! velocities v^n, forces f^n (contact forces plus the weight m g for grains; contact forces
+//! only for driven discs) and the per-body normal-force sum Σ_j F_n,ij used by the pressure of
+//! eq. 5.7.
+//!
+//! Periodic in x (period L): pair separations take the nearest image, and positions are
+//! wrapped into [0, L) at each neighbour-list build (between builds they may stray by at most
+//! half the skin, which [`System::pos`] undoes).
 //!
 //! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), fused into one
 //! parallel pass per step: each body reads the current buffer (x^n, v^{n−½}), gathers its
@@ -57,8 +63,10 @@ pub struct Config {
     pub law: ContactLaw,
     /// Grain density (mass per area): m = ρ π r².
     pub density: f64,
-    /// Magnitude of gravity, along −ŷ.
-    pub gravity: f64,
+    /// Gravity vector g (acceleration): [0, −g] for the plough scene.
+    pub gravity: [f64; 2],
+    /// Period L of a periodic x axis (bodies live in [0, L)); `None`: no periodicity.
+    pub period: Option<f64>,
     pub dt: f64,
     pub rotation: bool,
     pub walls: Vec<Wall>,
@@ -113,7 +121,8 @@ struct Props {
     radius: Vec<f64>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
-    weight: Vec<f64>,
+    /// Mass of a grain, 0 for a driven disc (it feels no gravity).
+    gmass: Vec<f64>,
     driven: Vec<bool>,
 }
 
@@ -140,6 +149,19 @@ impl System {
             let finite = b.pos.iter().chain(&b.vel).all(|v| v.is_finite());
             if !(finite && b.radius.is_finite() && b.radius > 0.0) {
                 return Err(DemError::BadBody { id: b.id });
+            }
+        }
+        if let Some(l) = cfg.period {
+            let r_max = bodies.iter().map(|b| b.radius).fold(0.0, f64::max);
+            let cut = 2.0 * r_max + cfg.skin;
+            if !(l.is_finite() && l > 2.0 * cut) {
+                return Err(DemError::Setting {
+                    key: "dem.bed_length".into(),
+                    message: format!(
+                        "the period {l} must exceed twice the neighbour cut-off {cut:.4} \
+                         (2 r_max + skin)"
+                    ),
+                });
             }
         }
         let props = Props::new(&cfg, bodies);
@@ -226,9 +248,13 @@ impl System {
     pub fn mass(&self, i: usize) -> f64 {
         1.0 / self.props.inv_mass[i]
     }
-    /// x^n.
+    /// x^n (x wrapped into [0, L) when periodic).
     pub fn pos(&self, i: usize) -> [f64; 2] {
-        self.cur[i].x
+        let x = self.cur[i].x;
+        match self.cfg.period {
+            Some(l) => [x[0].rem_euclid(l), x[1]],
+            None => x,
+        }
     }
     /// v^n.
     pub fn vel(&self, i: usize) -> [f64; 2] {
@@ -267,14 +293,15 @@ impl System {
                 id: self.props.id[i],
                 kind: self.props.kind[i],
                 radius: self.props.radius[i],
-                pos: self.cur[i].x,
+                pos: self.pos(i),
                 vel: self.load[i].v_now,
                 driven: self.props.driven[i],
             })
             .collect()
     }
 
-    /// Kinetic, gravitational and elastic energy at step n.
+    /// Kinetic, gravitational (−m g·x, taken at the unwrapped x between list builds) and
+    /// elastic energy at step n.
     pub fn energy(&self) -> Energy {
         let (p, law) = (&self.props, &self.cfg.law);
         let mut e = Energy {
@@ -288,7 +315,8 @@ impl System {
             if self.cfg.rotation {
                 e.kinetic += 0.5 * self.load[i].w_now.powi(2) / p.inv_inertia[i];
             }
-            e.gravitational += p.weight[i] * self.cur[i].x[1];
+            let (g, x) = (self.cfg.gravity, self.cur[i].x);
+            e.gravitational -= p.gmass[i] * (g[0] * x[0] + g[1] * x[1]);
             for (w, wall) in self.cfg.walls.iter().enumerate() {
                 let d = wall_distance(wall, self.cur[i].x);
                 if d < p.radius[i] {
@@ -305,7 +333,7 @@ impl System {
             for e_idx in self.list.start[i]..self.list.start[i + 1] {
                 let j = self.list.nbr[e_idx] as usize;
                 let (a, b) = (self.cur[i].x, self.cur[j].x);
-                let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                let d = nearest(a[0] - b[0], self.cfg.period).hypot(a[1] - b[1]);
                 let rs = p.radius[i] + p.radius[j];
                 if d < rs {
                     // each pair is listed from both sides: half of each
@@ -320,6 +348,11 @@ impl System {
     }
 
     fn build_list(&mut self) -> Result<(), DemError> {
+        if let Some(l) = self.cfg.period {
+            for d in &mut self.cur {
+                d.x[0] = d.x[0].rem_euclid(l);
+            }
+        }
         let pos: Vec<[f64; 2]> = self.cur.iter().map(|d| d.x).collect();
         self.check_bounds(&pos)?;
         let input = BuildInput {
@@ -329,6 +362,7 @@ impl System {
             driven: &self.props.driven,
             skin: self.cfg.skin,
             history: self.cfg.law.has_friction(),
+            period: self.cfg.period,
         };
         self.list = NeighbourList::build(&input, &self.list);
         self.rebuild = false;
@@ -462,6 +496,17 @@ fn split_rows<'a>(
     out
 }
 
+/// The nearest-image separation along a periodic axis of period `period` (positions within
+/// [−skin/2, L + skin/2), so one shift suffices).
+#[inline(always)]
+pub(crate) fn nearest(d: f64, period: Option<f64>) -> f64 {
+    match period {
+        Some(l) if d > 0.5 * l => d - l,
+        Some(l) if d < -0.5 * l => d + l,
+        _ => d,
+    }
+}
+
 fn wall_distance(wall: &Wall, x: [f64; 2]) -> f64 {
     (x[0] - wall.origin[0]) * wall.normal[0] + (x[1] - wall.origin[1]) * wall.normal[1]
 }
@@ -487,9 +532,9 @@ impl Props {
                     }
                 })
                 .collect(),
-            weight: bodies
+            gmass: bodies
                 .iter()
-                .map(|b| if b.driven { 0.0 } else { mass(b) * cfg.gravity })
+                .map(|b| if b.driven { 0.0 } else { mass(b) })
                 .collect(),
             driven: bodies.iter().map(|b| b.driven).collect(),
         }
@@ -582,7 +627,8 @@ impl Pass<'_> {
             let moving =
                 self.p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
             let rs = self.p.radius[i] + self.p.radius[j];
-            !o.asleep && moving && (me.x[0] - o.x[0]).powi(2) + (me.x[1] - o.x[1]).powi(2) < rs * rs
+            let dx = nearest(me.x[0] - o.x[0], self.cfg.period);
+            !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
         })
     }
 
@@ -600,12 +646,13 @@ impl Pass<'_> {
         let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
         let ri = p.radius[i];
         let inv_i = p.inv_mass[i];
-        let mut f = [0.0, -p.weight[i]];
+        let g = self.cfg.gravity;
+        let mut f = [p.gmass[i] * g[0], p.gmass[i] * g[1]];
         let (mut pn, mut torque) = (0.0, 0.0);
         for (k, (&j, pc)) in nb.iter().zip(pairs).enumerate() {
             let j = j as usize;
             let o = &self.cur[j];
-            let dx = [me.x[0] - o.x[0], me.x[1] - o.x[1]];
+            let dx = [nearest(me.x[0] - o.x[0], self.cfg.period), me.x[1] - o.x[1]];
             let d2 = dx[0] * dx[0] + dx[1] * dx[1];
             if d2 >= pc.rs * pc.rs {
                 if F {
