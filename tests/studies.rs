@@ -205,9 +205,15 @@ fn psi_resolves_the_kinetics_with_phi_from_the_dem_force() {
     let d = base.forces.dem.unwrap();
     let want = d.f_n.mean.abs().atan2(d.f_t.mean.abs()).to_degrees();
     assert!((v[1].phi_deg - want).abs() < 1e-12);
-    // a different φ gives a different force
-    assert_ne!(v[2].forces.espm.fx.mean, v[0].forces.espm.fx.mean);
-    assert!(v.iter().all(|v| v.forces.espm.fx.mean.is_finite()));
+    // a different φ gives a different force, or the kinetics refuse it and say why
+    let fx = |i: usize| v[i].forces.as_ref().map(|f| f.espm.fx.mean);
+    match fx(2) {
+        Some(f) => assert_ne!(f, fx(0).unwrap()),
+        None => assert!(v[2].warnings[0].contains("refused"), "{:?}", v[2].warnings),
+    }
+    let solved = v.iter().filter_map(|v| v.forces.as_ref());
+    assert!(solved.clone().count() >= 1);
+    assert!(solved.map(|f| f.espm.fx.mean).all(f64::is_finite));
 }
 
 #[test]

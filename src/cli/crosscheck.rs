@@ -9,9 +9,8 @@ use crate::bridge::compare::strain_rates;
 use crate::bridge::report::{Crosscheck, Side, dem_of_forces};
 use crate::deck::Engine;
 use crate::dem::RunOptions;
-use crate::kinematics::samples::VelocitySource;
-use crate::pipeline::post::{Choices, mean_force};
-use crate::pipeline::{CollectSettings, Plan, Report, run_dumps};
+use crate::pipeline::post::mean_force;
+use crate::pipeline::{Plan, Report, run_dumps};
 use crate::scene::Scene;
 use anyhow::Context;
 use std::io::IsTerminal;
@@ -67,7 +66,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut kinematics = Vec::new();
     for (engine, dir, summary) in runs {
         println!("ESPM on the {engine} run:");
-        let report = pool.install(|| run_dumps(&plan(dir, &scene, from_time)))?;
+        let report = pool.install(|| run_dumps(&Plan::steady(dir, &scene, from_time)))?;
         print!("{report}");
         sides.push(side(engine, dir, summary, &report)?);
         kinematics.push(
@@ -90,29 +89,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     crate::atomic_write::write_atomic(&a.out.join("crosscheck.txt"), table.as_bytes())?;
     println!("wrote {}", json.display());
     Ok(())
-}
-
-/// The pipeline's plan for one run's dumps: the scene's settings, one steady window from
-/// `from_time` on, outputs in `DIR/espm`.
-fn plan(dir: &Path, scene: &Scene, from_time: f64) -> Plan {
-    Plan {
-        out: dir.join("espm"),
-        dir: dir.to_path_buf(),
-        scene: scene.clone(),
-        glob: None,
-        allow_partial: false,
-        collect: CollectSettings {
-            h: scene.espm.grid,
-            source: VelocitySource::Displacement,
-            developing: false,
-            region: None,
-            from_time: Some(from_time),
-        },
-        profile_y: None,
-        choices: Choices::default(),
-        sensitivity: false,
-        plots: false,
-    }
 }
 
 /// One engine's side of the cross-check from its pipeline report.

@@ -2,9 +2,7 @@
 //! through the built-in DEM, then the ESPM pipeline; prints the forces and where outputs are.
 
 use crate::dem::{RunOptions, demo::demo_scene};
-use crate::kinematics::samples::VelocitySource;
-use crate::pipeline::post::Choices;
-use crate::pipeline::{CollectSettings, Plan, run_dumps};
+use crate::pipeline::{Plan, run_dumps};
 use anyhow::Context;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -46,22 +44,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .context("simulating the demo scene")?;
     super::simulate::print_report(&report, &dumps, pool.current_num_threads());
     let plan = Plan {
-        out: dumps.join("espm"),
-        dir: dumps.clone(),
-        scene: scene.clone(),
-        glob: None,
-        allow_partial: false,
-        collect: CollectSettings {
-            h: scene.espm.grid,
-            source: VelocitySource::Displacement,
-            developing: false,
-            region: None,
-            from_time: Some(start_up(&scene)),
-        },
-        profile_y: None,
-        choices: Choices::default(),
-        sensitivity: false,
         plots: true,
+        ..Plan::steady(&dumps, &scene, start_up(&scene))
     };
     let summary = pool.install(|| run_dumps(&plan))?;
     print!("{summary}");

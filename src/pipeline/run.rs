@@ -30,6 +30,31 @@ pub struct Plan {
     pub plots: bool,
 }
 
+impl Plan {
+    /// The plan for a dump directory with the scene's settings: one steady window from
+    /// `from_time` on, eq. 4.1 velocities, outputs in `DIR/espm`, no extras.
+    pub fn steady(dir: &std::path::Path, scene: &Scene, from_time: f64) -> Plan {
+        Plan {
+            out: dir.join("espm"),
+            dir: dir.to_path_buf(),
+            scene: scene.clone(),
+            glob: None,
+            allow_partial: false,
+            collect: CollectSettings {
+                h: scene.espm.grid,
+                source: crate::kinematics::samples::VelocitySource::Displacement,
+                developing: false,
+                region: None,
+                from_time: Some(from_time),
+            },
+            profile_y: None,
+            choices: Choices::default(),
+            sensitivity: false,
+            plots: false,
+        }
+    }
+}
+
 /// What a run did, for the printed summary.
 #[derive(Debug, Clone)]
 pub struct Report {
@@ -103,7 +128,9 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let input = PostInput {
         field: &collected.field,
         surface: SurfaceSource::SolidFraction,
-        blade_top: median(collected.plough.iter().map(|p| p.blade_top).collect()),
+        blade_top: crate::kinetics::surface::median(
+            collected.plough.iter().map(|p| p.blade_top).collect(),
+        ),
         dem: collected
             .field
             .windows
@@ -147,20 +174,6 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         outputs,
         forces,
         result,
-    })
-}
-
-/// The median of some values (`None` when there are none).
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     })
 }
 

@@ -20,8 +20,20 @@ pub struct PsiVariant {
     /// `phi` (the scene's), `psi` (eq. 6.1 as printed) or `delta` (its reciprocal ratio).
     pub name: &'static str,
     pub phi_deg: f64,
-    pub forces: ForceSummary,
+    /// `None` when the kinetics refused that φ (the pressure ODE diverged near 42.2°); the
+    /// reason is in `warnings`. The scene's own φ always has forces.
+    pub forces: Option<ForceSummary>,
     pub warnings: Vec<String>,
+}
+
+impl PsiVariant {
+    /// The forces of the scene's own φ (the first variant), which always has them.
+    pub fn base_forces(variants: &[PsiVariant]) -> &ForceSummary {
+        variants[0]
+            .forces
+            .as_ref()
+            .expect("the scene's φ always has forces")
+    }
 }
 
 /// φ from the scene, ψ and δ from the DEM force of `base`, each solved on `run`.
@@ -37,7 +49,7 @@ pub fn psi_variants(
     let mut out = vec![PsiVariant {
         name: "phi",
         phi_deg: scene.espm.phi_deg,
-        forces: base.clone(),
+        forces: Some(base.clone()),
         warnings: Vec::new(),
     }];
     for (name, phi) in [("psi", psi), ("delta", delta)] {
@@ -48,7 +60,14 @@ pub fn psi_variants(
         let solved = match run.solve(&s, Choices::default()) {
             Ok(solved) => solved,
             Err(e) => {
-                eprintln!("warning: kinetics with φ = {name} = {phi:.2}° left out: {e:#}");
+                let why = format!("kinetics with φ = {name} = {phi:.2}° refused: {e:#}");
+                eprintln!("warning: {why}");
+                out.push(PsiVariant {
+                    name,
+                    phi_deg: phi,
+                    forces: None,
+                    warnings: vec![why],
+                });
                 continue;
             }
         };
@@ -63,7 +82,7 @@ pub fn psi_variants(
         out.push(PsiVariant {
             name,
             phi_deg: phi,
-            forces: solved.forces,
+            forces: Some(solved.forces),
             warnings,
         });
     }
@@ -77,15 +96,17 @@ pub fn psi_table(variants: &[PsiVariant]) -> Table {
         "dem_fn", "dem_ft", "warnings",
     ]);
     for v in variants {
-        let (e, d) = (&v.forces.espm, v.forces.dem.as_ref());
+        let e = v.forces.as_ref().map(|f| &f.espm);
+        let d = v.forces.as_ref().and_then(|f| f.dem.as_ref());
         let dem = |f: fn(&super::post::Forces) -> f64| Cell::from(d.map(f));
+        let espm = |f: fn(&super::post::Forces) -> f64| Cell::from(e.map(f));
         t.push(vec![
             v.name.into(),
             v.phi_deg.into(),
-            e.fx.mean.into(),
-            e.fy.mean.into(),
-            e.f_n.mean.into(),
-            e.f_t.mean.into(),
+            espm(|f| f.fx.mean),
+            espm(|f| f.fy.mean),
+            espm(|f| f.f_n.mean),
+            espm(|f| f.f_t.mean),
             dem(|f| f.fx.mean),
             dem(|f| f.fy.mean),
             dem(|f| f.f_n.mean),

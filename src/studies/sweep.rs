@@ -144,15 +144,27 @@ const COLUMNS: &[&str] = &[
 pub fn sweep_table(rows: &[SweepRow], v_star: f64) -> Table {
     let mut t = Table::new(COLUMNS);
     for r in rows {
-        let base = &r.variants[0].forces;
+        let base = PsiVariant::base_forces(&r.variants);
         let (e, d) = (&base.espm, base.dem.as_ref());
         let dem = |f: fn(&Forces) -> f64| Cell::from(d.map(f));
         let var = |name: &str| r.variants.iter().find(|v| v.name == name);
         let phi = |name: &str| Cell::from(var(name).map(|v| v.phi_deg));
         // beyond φ = 42.2° (k > √2) the rheology is tensile and (5.6) singular: no force
         let valid = |name: &str| var(name).filter(|v| v.phi_deg < phi_tensile_deg());
-        let fx = |name: &str| Cell::from(valid(name).map(|v| v.forces.espm.fx.mean));
-        let fy = |name: &str| Cell::from(valid(name).map(|v| v.forces.espm.fy.mean));
+        let fx = |name: &str| {
+            Cell::from(
+                valid(name)
+                    .and_then(|v| v.forces.as_ref())
+                    .map(|f| f.espm.fx.mean),
+            )
+        };
+        let fy = |name: &str| {
+            Cell::from(
+                valid(name)
+                    .and_then(|v| v.forces.as_ref())
+                    .map(|f| f.espm.fy.mean),
+            )
+        };
         t.push(vec![
             r.speed.into(),
             (r.speed / v_star).into(),
@@ -224,7 +236,7 @@ fn slopes_text(rows: &[SweepRow], v_star: f64) -> String {
     for (name, pick) in series {
         let pts: Vec<(f64, f64)> = rows
             .iter()
-            .filter_map(|r| pick(&r.variants[0].forces).map(|y| (r.speed, y)))
+            .filter_map(|r| pick(PsiVariant::base_forces(&r.variants)).map(|y| (r.speed, y)))
             .collect();
         let (lo, hi) = slope_change(&pts, v_star);
         s.push_str(&format!("| {name} | {} | {} |\n", fmt(lo), fmt(hi)));
@@ -239,7 +251,7 @@ fn plot(
     rows: &[SweepRow],
     v_star: f64,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let base = |r: &SweepRow| r.variants[0].forces.clone();
+    let base = |r: &SweepRow| PsiVariant::base_forces(&r.variants).clone();
     let mut series = Vec::new();
     let mut add = |label: &str, g: &dyn Fn(&SweepRow) -> Option<super::post::Stat>| {
         let pts: Vec<(f64, super::post::Stat)> = rows
