@@ -128,6 +128,42 @@ pub fn lines(stem: &Path, labels: &Labels, series: &[Series]) -> anyhow::Result<
     )
 }
 
+/// A white chart over [xs] × [ys] with the title and labelled axes every x–y plot shares.
+fn xy_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    labels: &Labels,
+    xs: (f64, f64),
+    ys: (f64, f64),
+) -> Result<XyChart<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(&labels.title, (FONT, 24))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)?;
+    chart
+        .configure_mesh()
+        .x_desc(&labels.x)
+        .y_desc(&labels.y)
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 18))
+        .draw()?;
+    Ok(chart)
+}
+
+type XyChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
 struct LineFigure<'a> {
     labels: &'a Labels,
     series: &'a [Series],
@@ -146,20 +182,7 @@ impl Figure for LineFigure<'_> {
             xs,
             ys,
         } = *self;
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(&labels.title, (FONT, 24))
-            .margin(16)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)?;
-        chart
-            .configure_mesh()
-            .x_desc(&labels.x)
-            .y_desc(&labels.y)
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
-            .draw()?;
+        let mut chart = xy_chart(root, labels, xs, ys)?;
         for (k, s) in series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             if !s.markers_only {
@@ -336,20 +359,7 @@ impl Figure for ScatterFigure<'_> {
             xs,
             ys,
         } = *self;
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(&labels.title, (FONT, 24))
-            .margin(16)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(xs.0..xs.1, ys.0..ys.1)?;
-        chart
-            .configure_mesh()
-            .x_desc(&labels.x)
-            .y_desc(&labels.y)
-            .label_style((FONT, 16))
-            .axis_desc_style((FONT, 18))
-            .draw()?;
+        let mut chart = xy_chart(root, labels, xs, ys)?;
         for (k, (name, pts)) in series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             chart
