@@ -2,7 +2,9 @@
 # Particle-steps per second of the built-in DEM beside LIGGGHTS on the demo plough scene
 # (src/dem/demo_scene.toml), both from the same pour, on this machine in this run: 1 thread /
 # 1 rank and 2 threads / 2 ranks, settling and ploughing apart. Prints grains, steps, seconds
-# and particle-steps/s per run, then medians over REPEATS runs and the ratios.
+# and particle-steps/s per run, then medians over REPEATS runs and the ratios; also per
+# CPU-second of the whole run (user + system time of all threads or ranks, from /usr/bin/time:
+# steadier than wall time on a shared machine, but blind to what a second core adds).
 #   REPEATS=3 benches/dem_vs_liggghts.sh
 # Needs `liggghts` and `mpirun` (Open MPI); the machine may be shared: repeat, read medians.
 set -euo pipefail
@@ -25,16 +27,20 @@ NSETTLE=$(awk -v t="$SETTLE" -v dt="$DT" 'BEGIN{printf "%d", t/dt + 0.5}')
 NPLOUGH=$(awk -v s="$TRAVEL" -v v="$VC" -v dt="$DT" 'BEGIN{printf "%d", s/(v*dt) + 0.5}')
 
 RESULTS="$WORK/results"
+CPU="$WORK/cpu_results"
 : >"$RESULTS"
+: >"$CPU"
 # ours: "settling:  grains N, steps S, wall T s, P particle-steps/s"
 run_ours() {
   local threads=$1 out="$WORK/ours$1"
   rm -rf "$out"
-  "$BIN" simulate "$WORK/scene.toml" -o "$out" --threads "$threads" >"$WORK/ours.log"
+  /usr/bin/time -f "%U %S" -o "$WORK/cpu" \
+    "$BIN" simulate "$WORK/scene.toml" -o "$out" --threads "$threads" >"$WORK/ours.log"
   for stage in settling ploughing; do
     awk -v st="$stage" -v th="$threads" '$1 == st":" {
       gsub(",", ""); printf "builtin %s %s %s %s %s\n", th, st, $3, $5, $7 }' "$WORK/ours.log" >>"$RESULTS"
   done
+  cpu_line builtin "$threads" "$(awk '$1 == "total:" { gsub(",", ""); print $3, $5 }' "$WORK/ours.log")"
   # the tip for the LIGGGHTS deck: the lowest plough disc of the first frame
   awk 'NR > 9 && $2 == 2 { if (y == "" || $4 < y) { x = $3; y = $4 } } END { print x, y }' \
     "$out/dump.0.txt" >"$WORK/tip"
@@ -43,7 +49,7 @@ run_ours() {
 run_liggghts() {
   local ranks=$1 tip
   read -r -a tip <"$WORK/tip"
-  (cd "$WORK" && mpirun --allow-run-as-root -np "$ranks" liggghts -in "$OLDPWD/liggghts_inputs/bench_plough.in" \
+  (cd "$WORK" && /usr/bin/time -f "%U %S" -o "$WORK/cpu" mpirun --allow-run-as-root -np "$ranks" liggghts -in "$OLDPWD/liggghts_inputs/bench_plough.in" \
     -var data pour.data -var L "$(val bed_length)" -var dt "$DT" -var kn "$KN" -var kt "$KT" \
     -var en "$EN" -var mu "$MU" -var rho "$RHO" -var vc "$VC" -var alpha "$ALPHA" \
     -var nsettle "$NSETTLE" -var nplough "$NPLOUGH" -var tipx "${tip[0]}" -var tipy "${tip[1]}" \
@@ -51,6 +57,12 @@ run_liggghts() {
     -log "$WORK/log.liggghts" >/dev/null)
   awk -v r="$ranks" '/^Loop time of/ { n++; st = (n == 1) ? "settling" : "ploughing";
       printf "liggghts %s %s %s %s %s\n", r, st, $12, $9, $4 }' "$WORK/log.liggghts" >>"$RESULTS"
+  # grains × all steps (the plough stage's atom count, as for ours)
+  cpu_line liggghts "$ranks" "$(awk '/^Loop time of/ { s += $9; n = $12 } END { print n, s }' "$WORK/log.liggghts")"
+}
+# "ENGINE CORES total GRAINS STEPS CPU_SECONDS" from /usr/bin/time's "user system"
+cpu_line() {
+  echo "$1 $2 $3 $(awk '{ print $1 + $2 }' "$WORK/cpu")" >>"$CPU"
 }
 
 for rep in $(seq "$REPEATS"); do
@@ -82,3 +94,18 @@ awk 'function median(list,   v, n, i, j, t) {
         med["builtin 2 " s] / med["builtin 1 " s], med["liggghts 2 " s] / med["liggghts 1 " s]
     }
   }' "$RESULTS"
+
+echo
+echo "per CPU-second of the whole run (pour or read, settling, ploughing, dumps):"
+awk '{ printf "%-8s %5s total      %6s %7s %9.2f  %.3e\n", $1, $2, $3, $4, $5, $3 * $4 / $5 }' "$CPU"
+awk 'function median(list,   v, n, i, j, t) {
+    n = split(list, v, " ")
+    for (i = 2; i <= n; i++) for (j = i; j > 1 && v[j - 1] + 0 > v[j] + 0; j--) { t = v[j]; v[j] = v[j - 1]; v[j - 1] = t }
+    return (n % 2) ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+  }
+  { k = $1 " " $2; r[k] = r[k] " " ($3 * $4 / $5) }
+  END {
+    for (c = 1; c <= 2; c++)
+      printf "medians, %d core(s): builtin %.3e, LIGGGHTS %.3e particle-steps per CPU-second: ratio %.2f\n", c,
+        median(r["builtin " c]), median(r["liggghts " c]), median(r["builtin " c]) / median(r["liggghts " c])
+  }' "$CPU"

@@ -151,11 +151,19 @@ fn bulk(p: &Profile) -> (f64, f64) {
     (phi_b, surface_height(p, 0.5 * phi_b))
 }
 
-/// Values and first derivatives of a smoothed profile column at its own z.
-fn smooth(z: &[f64], f: &[f64], spar: Option<f64>) -> Result<(Vec<f64>, Vec<f64>), InclineError> {
+/// Values and first derivatives of a smoothed profile column at its own z, each row weighted
+/// by its sample count (its mean's variance goes as 1/count: the dilute rows at the free
+/// surface hold few samples and must not bend the fit below it).
+fn smooth(
+    z: &[f64],
+    f: &[f64],
+    count: &[u64],
+    spar: Option<f64>,
+) -> Result<(Vec<f64>, Vec<f64>), InclineError> {
     match spar {
         Some(s) => {
-            let fit = SmoothingSpline::fit(z, f, None, s, false)?;
+            let w: Vec<f64> = count.iter().map(|&c| c as f64).collect();
+            let fit = SmoothingSpline::fit(z, f, Some(&w), s, false)?;
             Ok((
                 z.iter().map(|x| fit.predict(*x, 0)).collect(),
                 z.iter().map(|x| fit.predict(*x, 1)).collect(),
@@ -183,8 +191,8 @@ pub fn stresses(p: &Profile, inc: &Incline) -> Result<Stresses, InclineError> {
     let sin_phi = 3.0 * k / (2.0 * 6f64.sqrt() + k);
     let (phi_b, h) = bulk(p);
     let rho = inc.grain_density * phi_b;
-    let (_, du) = smooth(&p.z, &p.u, inc.spar)?;
-    let (v, dv) = smooth(&p.z, &p.v, inc.spar)?;
+    let (_, du) = smooth(&p.z, &p.u, &p.count, inc.spar)?;
+    let (v, dv) = smooth(&p.z, &p.v, &p.count, inc.spar)?;
     let n = p.z.len();
     let (mut dxy, mut dyy) = (vec![0.0; n], vec![0.0; n]);
     for i in 0..n {

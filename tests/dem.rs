@@ -236,7 +236,7 @@ kt = 1.0e5
 [dem]
 bed_length = 60.0
 bed_height = 6.0
-settle_time = 8.0
+settle_time = 10.0  # a surface avalanche may still run at t = 8
 "#;
     let scene = Scene::parse(text, "bed").unwrap();
     let (b, _) = bed::settle(&scene, |_| {}).unwrap();

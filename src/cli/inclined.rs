@@ -55,12 +55,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let s = &report.steadiness;
     println!("run-up:    {}", report.run_up.summary());
     println!(
-        "steady:    {} after t = {:.1} (kinetic energy drift {:.2}% over {:.1}, {:.4} per grain)",
+        "steady:    {} after t = {:.1} (mean kinetic energy {:.4} per grain, {:.2}% from the \
+         {:.1} time units before)",
         if s.steady { "yes" } else { "NO" },
         s.run_up,
+        s.kinetic,
         100.0 * s.drift,
-        s.window,
-        s.kinetic
+        s.window
     );
     println!("sampling:  {}", report.sample.summary());
     println!(

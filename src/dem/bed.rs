@@ -23,7 +23,7 @@ use std::time::Instant;
 /// Solid fraction assumed to size the pour (random bidisperse discs settle near 0.82).
 const POUR_FRACTION: f64 = 0.82;
 /// Version of the bed file and of the pouring recipe; bump it when either changes.
-const BED_FORMAT: u32 = 1;
+const BED_FORMAT: u32 = 2;
 
 /// A settled bed.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,9 +11,12 @@
 //! [`InclineReport`].
 //!
 //! Steadiness: the kinetic energy E(t) is probed every 0.1 time units. After the run-up, and
-//! then after each further window W = `settle_time`/4 (at most until 3 × `settle_time`), the
-//! least-squares slope s of E over the last window gives the drift |s| W / Ē; the flow is
-//! steady when the drift is below [`STEADY_DRIFT`]. A flow still drifting at the end is
+//! then after each further window W = `settle_time`/2 (at most until 4 × `settle_time`), the
+//! means of E over the last two windows give the drift |Ē_last − Ē_previous| / Ē_last; the
+//! flow is steady when the drift is below [`STEADY_DRIFT`]. (Means over whole windows, not a
+//! fitted slope: a small flow's kinetic energy fluctuates by ±10% on a time scale of a few
+//! units, which makes slopes over one window noisy.) A flow still dilating near its surface
+//! shows a mean normal-velocity gradient that ESPM reads as D_yy ≠ 0. A flow still drifting at the end is
 //! dumped anyway, with a warning.
 
 use super::DemError;
@@ -34,7 +37,7 @@ pub fn incline_scene() -> Scene {
 }
 
 /// Largest relative kinetic-energy drift over one window of a steady flow.
-pub const STEADY_DRIFT: f64 = 0.05;
+pub const STEADY_DRIFT: f64 = 0.03;
 /// Time between kinetic-energy probes.
 const PROBE_TIME: f64 = 0.1;
 
@@ -45,7 +48,7 @@ pub struct Steadiness {
     pub run_up: f64,
     /// Window length W of the test.
     pub window: f64,
-    /// |slope| W / mean of the kinetic energy over the last window.
+    /// |Ē_last − Ē_previous| / Ē_last over the last two windows.
     pub drift: f64,
     /// Mean kinetic energy per grain over the last window.
     pub kinetic: f64,
@@ -94,20 +97,26 @@ struct EnergyLog {
 }
 
 impl EnergyLog {
-    /// The drift and mean over the probes of the last `window`.
+    /// The drift and the mean of the last of two consecutive windows of length `window`
+    /// ending at the last probe (an infinite drift before two windows have passed).
     fn drift(&self, window: f64) -> (f64, f64) {
         let t_end = self.t.last().copied().unwrap_or(0.0);
-        let from = self.t.partition_point(|&t| t < t_end - window);
-        let (t, e) = (&self.t[from..], &self.e[from..]);
-        let n = t.len() as f64;
-        if n < 3.0 {
-            return (f64::INFINITY, e.last().copied().unwrap_or(0.0));
+        let mean_from = |t0: f64, t1: f64| {
+            let (a, b) = (
+                self.t.partition_point(|&t| t <= t0),
+                self.t.partition_point(|&t| t <= t1),
+            );
+            let v = &self.e[a..b];
+            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+        };
+        let last = mean_from(t_end - window, t_end);
+        let prev = mean_from(t_end - 2.0 * window, t_end - window);
+        match (last, prev) {
+            (Some(l), Some(p)) if t_end >= 2.0 * window - 1e-9 => {
+                ((l - p).abs() / l.abs().max(f64::MIN_POSITIVE), l)
+            }
+            _ => (f64::INFINITY, last.unwrap_or(0.0)),
         }
-        let (mt, me) = (t.iter().sum::<f64>() / n, e.iter().sum::<f64>() / n);
-        let sxy: f64 = t.iter().zip(e).map(|(a, b)| (a - mt) * (b - me)).sum();
-        let sxx: f64 = t.iter().map(|a| (a - mt).powi(2)).sum();
-        let slope = sxy / sxx;
-        ((slope * window / me).abs(), me)
     }
 
     fn text(&self) -> String {
@@ -144,9 +153,10 @@ pub fn run_incline(
         ));
     } else if !steadiness.steady {
         warnings.push(format!(
-            "the flow is not steady after a run-up of {:.1}: its kinetic energy drifts by \
-             {:.1}% over the last {:.1} time units (steady: below {:.0}%)",
+            "the flow is not steady after a run-up of {:.1}: the mean kinetic energy of the \
+             last {:.1} time units differs by {:.1}% from the {:.1} before (steady: below {:.0}%)",
             steadiness.run_up,
+            steadiness.window,
             100.0 * steadiness.drift,
             steadiness.window,
             100.0 * STEADY_DRIFT
@@ -178,7 +188,7 @@ pub fn run_incline(
 }
 
 /// Runs for `settle_time`, then window by window until the kinetic energy is steady (at most
-/// 3 × `settle_time`).
+/// 4 × `settle_time`).
 fn run_up(
     scene: &Scene,
     sys: &mut System,
@@ -188,8 +198,8 @@ fn run_up(
     let dt = scene.dt;
     let probe = ((PROBE_TIME / dt).round() as u64).max(1);
     let settle = scene.dem.settle_time;
-    let window = settle / 4.0;
-    let max_steps = (3.0 * settle / dt).round() as u64;
+    let window = settle / 2.0;
+    let max_steps = (4.0 * settle / dt).round() as u64;
     let mut target = (settle / dt).round() as u64;
     let bar = super::run::bar(opts, max_steps, "run-up");
     let mut log = EnergyLog::default();
@@ -254,16 +264,27 @@ mod tests {
     #[test]
     fn a_linear_energy_drifts_by_its_slope_and_a_constant_not() {
         let mut log = EnergyLog::default();
-        for k in 0..100 {
+        for k in 1..=100 {
             log.t.push(k as f64 * 0.1);
             log.e.push(10.0 + 0.1 * k as f64 * 0.1);
         }
+        // windows (5, 10] and (0, 5]: means 10.755 and 10.255
         let (drift, mean) = log.drift(5.0);
-        // probes from t = 4.9 (or 5.0, by rounding) to 9.9
-        assert!((mean - 10.74).abs() < 0.006, "{mean}");
-        assert!((drift - 0.1 * 5.0 / mean).abs() < 1e-9, "{drift}");
+        assert!((mean - 10.755).abs() < 1e-9, "{mean}");
+        assert!((drift - 0.5 / 10.755).abs() < 1e-9, "{drift}");
+        assert_eq!(log.drift(6.0).0, f64::INFINITY);
         log.e.iter_mut().for_each(|e| *e = 3.0);
-        assert_eq!(log.drift(5.0).0, 0.0);
+        assert_eq!(log.drift(5.0), (0.0, 3.0));
+    }
+
+    #[test]
+    fn the_incline_scene_round_trips_and_fits_its_time_step() {
+        let s = incline_scene();
+        assert!(s.dem.periodic && s.dem.incline_deg == 22.0 && s.dem.base_roughness == 1.0);
+        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+        assert!(check_scene(&s).is_empty(), "{:?}", check_scene(&s));
+        // the dump interval: the fastest grains (u ≈ 10) move less than the small diameter
+        assert!(10.0 * s.dt * (s.dem.dump_every as f64) < 0.7);
     }
 
     #[test]

@@ -133,20 +133,32 @@ pub struct DemSettings {
     #[serde(default = "defaults::bed_cache")]
     pub bed_cache: String,
     /// x periodic with period `bed_length` (no side walls); positions in [0, bed_length).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_false")]
     pub periodic: bool,
     /// Inclination θ of the base in degrees: gravity is g (sin θ, −cos θ) in the base's frame
     /// (x down the slope, y normal to it). 0: the plough scene's −g ŷ.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub incline_deg: f64,
     /// A rough base: a row of touching fixed discs (Silbert et al. 2001's rough base, as a
     /// single row) of diameter `base_roughness` × the large grain diameter, centres on y = 0,
     /// of atom type `grains.wall_types[0]`, in place of the base wall. 0: the flat base wall.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub base_roughness: f64,
     /// Time dumped after the run-up of a flow without plough (the inclined plane), once steady.
-    #[serde(default = "defaults::sample_time")]
+    #[serde(
+        default = "defaults::sample_time",
+        skip_serializing_if = "defaults::is_sample_time"
+    )]
     pub sample_time: f64,
+}
+
+// The inclined-plane keys are written only when set, so that plough scenes serialise as before.
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_seed() -> u64 {
@@ -180,6 +192,9 @@ mod defaults {
     }
     pub fn sample_time() -> f64 {
         20.0
+    }
+    pub fn is_sample_time(v: &f64) -> bool {
+        *v == sample_time()
     }
     pub fn bed_cache() -> String {
         "auto".to_string()

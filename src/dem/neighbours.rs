@@ -1,9 +1,11 @@
 //! Broad phase: a Verlet neighbour list with a skin, built from a cell list.
 //!
-//! Inputs: positions, radii and which bodies are driven (plough discs). Output: for every body
-//! the bodies within r_i + r_j + skin (a full list: each pair appears from both sides, so that
-//! forces are gathered per body, never scattered, and sums do not depend on thread
-//! scheduling), with the tangential history of each entry carried over from the previous list.
+//! Inputs: positions, radii and which bodies are driven (plough discs). Output: a half list:
+//! for every body i the bodies k > i within r_i + r_j + skin (each pair once, in the row of
+//! its lower index, so that each contact is computed once), with the tangential history of
+//! each entry carried over from the previous list; and its transpose: for every body k the
+//! entries that name it, in entry order, so that each body gathers the reactions of the pairs
+//! it does not own in a fixed order (sums do not depend on thread scheduling).
 //! Driven–driven pairs are excluded. Cost O(N): cells of side at least 2 r_max + skin, 3×3
 //! stencil. With a periodic x axis of period L (positions in [0, L)) the cells tile [0, L)
 //! exactly, the stencil wraps around, and distances take the nearest image (L must exceed
@@ -13,22 +15,43 @@ use super::system::nearest;
 
 use rayon::prelude::*;
 
-/// A full neighbour list in compressed rows: body i's neighbours are
-/// `nbr[start[i]..start[i + 1]]`, their tangential histories `xi[...]` (empty without friction).
+/// A half neighbour list in compressed rows: body i's neighbours k > i are
+/// `nbr[start[i]..start[i + 1]]`, with their constants `pair[...]` and per-step state
+/// `state[...]` (the tangential history ξ, kept across builds, and the pair's force).
+/// The transpose: the entries naming body k are `t_entry[t_start[k]..t_start[k + 1]]`
+/// (ascending), owned by the bodies `t_owner[...]`.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
     pub nbr: Vec<u32>,
-    /// Per entry: r_i + r_j and √m_eff, fixed while the pair is listed.
+    pub t_start: Vec<usize>,
+    pub t_entry: Vec<u32>,
+    pub t_owner: Vec<u32>,
+    /// Per entry: the partner, r_i + r_j and √m_eff, fixed while the pair is listed.
     pub pair: Vec<PairConst>,
-    pub xi: Vec<f64>,
+    /// Per entry: tangential history and the force of the last pass.
+    pub state: Vec<PairState>,
     /// Positions at build time (the rebuild criterion is a displacement of skin / 2).
     pub reference: Vec<[f64; 2]>,
+}
+
+/// What a pass keeps per listed pair.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairState {
+    /// Tangential history ξ (0 without friction or out of contact).
+    pub xi: f64,
+    /// Force on the owner (the partner feels its negative), normal force F_n and tangential
+    /// force f_t (the same along either body's own t̂).
+    pub f: [f64; 2],
+    pub normal: f64,
+    pub tangential: f64,
 }
 
 /// Constants of one listed pair.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PairConst {
+    /// The partner.
+    pub j: u32,
     /// r_i + r_j.
     pub rs: f64,
     /// √(1 / (1/m_i + 1/m_j)).
@@ -167,8 +190,9 @@ impl NeighbourList {
             start: Vec::with_capacity(n + 1),
             nbr: Vec::with_capacity(total),
             pair: Vec::with_capacity(total),
-            xi: Vec::with_capacity(if input.history { total } else { 0 }),
+            state: Vec::with_capacity(total),
             reference: input.pos.to_vec(),
+            ..NeighbourList::default()
         };
         list.start.push(0);
         for rows in parts {
@@ -178,9 +202,43 @@ impl NeighbourList {
             }
             list.nbr.extend_from_slice(&rows.nbr);
             list.pair.extend_from_slice(&rows.pair);
-            list.xi.extend_from_slice(&rows.xi);
+            if input.history {
+                list.state.extend(rows.xi.iter().map(|&xi| PairState {
+                    xi,
+                    ..Default::default()
+                }));
+            } else {
+                list.state.resize(list.pair.len(), PairState::default());
+            }
         }
+        list.transpose(n);
         list
+    }
+
+    /// Fills the transpose by a counting sort of the entries by partner (stable: ascending
+    /// entry order per partner).
+    fn transpose(&mut self, n: usize) {
+        let mut t_start = vec![0usize; n + 1];
+        for &k in &self.nbr {
+            t_start[k as usize + 1] += 1;
+        }
+        for k in 0..n {
+            t_start[k + 1] += t_start[k];
+        }
+        let mut fill = t_start.clone();
+        let mut t_entry = vec![0u32; self.nbr.len()];
+        let mut t_owner = vec![0u32; self.nbr.len()];
+        for i in 0..n {
+            for e in self.start[i]..self.start[i + 1] {
+                let k = self.nbr[e] as usize;
+                t_entry[fill[k]] = e as u32;
+                t_owner[fill[k]] = i as u32;
+                fill[k] += 1;
+            }
+        }
+        self.t_start = t_start;
+        self.t_entry = t_entry;
+        self.t_owner = t_owner;
     }
 
     fn row(i: usize, input: &BuildInput, cells: &Cells, old: &NeighbourList, rows: &mut Rows) {
@@ -211,7 +269,7 @@ impl NeighbourList {
     /// Lists k as a neighbour of i when within the cut-off.
     #[inline(always)]
     fn consider(i: usize, k: usize, input: &BuildInput, rows: &mut Rows) {
-        if k == i || (input.driven[i] && input.driven[k]) {
+        if k <= i || (input.driven[i] && input.driven[k]) {
             return;
         }
         let (p, q) = (input.pos[i], input.pos[k]);
@@ -220,6 +278,7 @@ impl NeighbourList {
         if dx * dx + dy * dy < cut * cut {
             rows.nbr.push(k as u32);
             rows.pair.push(PairConst {
+                j: k as u32,
                 rs: input.radius[i] + input.radius[k],
                 sqrt_meff: (1.0 / (input.inv_mass[i] + input.inv_mass[k])).sqrt(),
             });
@@ -228,14 +287,14 @@ impl NeighbourList {
 
     /// The tangential history of the pair (i, k), 0 when the pair was not listed.
     fn history(&self, i: usize, k: u32) -> f64 {
-        if self.xi.is_empty() || i + 1 >= self.start.len() {
+        if i + 1 >= self.start.len() {
             return 0.0;
         }
         let range = self.start[i]..self.start[i + 1];
         self.nbr[range.clone()]
             .iter()
             .position(|&j| j == k)
-            .map_or(0.0, |p| self.xi[range.start + p])
+            .map_or(0.0, |p| self.state[range.start + p].xi)
     }
 
     /// Number of bodies listed.
@@ -278,11 +337,11 @@ mod tests {
         let list = NeighbourList::build(&input, &NeighbourList::default());
         let mut across = 0;
         for i in 0..n {
-            let mut want: Vec<u32> = (0..n)
+            let mut want: Vec<u32> = (i + 1..n)
                 .filter(|&k| {
                     let dx = nearest(pos[i][0] - pos[k][0], period);
                     let d = dx.hypot(pos[i][1] - pos[k][1]);
-                    k != i && !(driven[i] && driven[k]) && d < radius[i] + radius[k] + 0.1
+                    !(driven[i] && driven[k]) && d < radius[i] + radius[k] + 0.1
                 })
                 .map(|k| k as u32)
                 .collect();
@@ -294,6 +353,15 @@ mod tests {
             want.sort();
             got.sort();
             assert_eq!(got, want, "body {i}");
+            // the transpose names i's owners in entry order
+            let t = list.t_start[i]..list.t_start[i + 1];
+            let entries = &list.t_entry[t.clone()];
+            assert!(entries.windows(2).all(|w| w[0] < w[1]));
+            for (&e, &o) in entries.iter().zip(&list.t_owner[t]) {
+                assert_eq!(list.nbr[e as usize] as usize, i);
+                let (a, b) = (list.start[o as usize], list.start[o as usize + 1]);
+                assert!((a..b).contains(&(e as usize)));
+            }
         }
         assert_eq!(across > 0, period.is_some(), "{across} pairs across x = 0");
     }

@@ -13,18 +13,19 @@
 //! wrapped into [0, L) at each neighbour-list build (between builds they may stray by at most
 //! half the skin, which [`System::pos`] undoes).
 //!
-//! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), fused into one
-//! parallel pass per step: each body reads the current buffer (x^n, v^{n−½}), gathers its
-//! contact forces over its neighbour list, and writes v^{n+½} = v^{n−½} + Δt a^n and
-//! x^{n+1} = x^n + Δt v^{n+½} into the other buffer. Nothing is scattered: pair forces are
-//! computed from both sides with exactly antisymmetric arithmetic, so sums do not depend on
-//! the thread count. Discs have mass ρπr² and moment of inertia m r²/2; driven discs have
+//! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), in two parallel
+//! phases per step over the current buffer (x^n, v^{n−½}). Phase A: each contact is computed
+//! once, by the body whose (half) neighbour row lists it, which keeps the pair's force for its
+//! partner and sums its own pairs, walls and weight. Phase B: each body adds the reactions of
+//! the pairs its partners own, in the fixed order of the transposed list, and writes
+//! v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer. Nothing is
+//! scattered and every sum has a fixed order, so results do not depend on the thread count. Discs have mass ρπr² and moment of inertia m r²/2; driven discs have
 //! infinite mass (m_eff = m of the grain they touch), feel no gravity and no walls.
 //! Without rotation, no angular velocity is stored or integrated.
 
 use super::DemError;
 use super::law::{ContactLaw, Kinematics, contact};
-use super::neighbours::{BuildInput, NeighbourList, PairConst};
+use super::neighbours::{BuildInput, NeighbourList, PairConst, PairState};
 use rayon::prelude::*;
 
 /// A half-plane wall: bodies live on the side `normal` points to.
@@ -135,6 +136,12 @@ pub struct System {
     nxt: Vec<Dyn>,
     load: Vec<Load>,
     list: NeighbourList,
+    /// Per body: its own pairs', walls' and weight's forces (phase A of a pass).
+    partial: Vec<Partial>,
+    /// Per body: whether it takes part in the step (sleeping only).
+    awake: Vec<bool>,
+    /// Per body, the walls it may touch before the next list build (a bit per wall).
+    near_walls: Vec<u64>,
     /// Tangential history per body and wall (n × max(walls, 1)), used only with friction.
     wall_xi: Vec<f64>,
     step: u64,
@@ -164,6 +171,12 @@ impl System {
                 });
             }
         }
+        if cfg.walls.len() > 64 {
+            return Err(DemError::Setting {
+                key: "walls".into(),
+                message: format!("{} walls; at most 64 are supported", cfg.walls.len()),
+            });
+        }
         let props = Props::new(&cfg, bodies);
         let cur: Vec<Dyn> = bodies
             .iter()
@@ -183,6 +196,9 @@ impl System {
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
+            near_walls: vec![0; n],
+            partial: vec![Partial::default(); n],
+            awake: Vec::new(),
             step: 0,
             rebuild: true,
             rebuilds: 0,
@@ -336,10 +352,9 @@ impl System {
                 let d = nearest(a[0] - b[0], self.cfg.period).hypot(a[1] - b[1]);
                 let rs = p.radius[i] + p.radius[j];
                 if d < rs {
-                    // each pair is listed from both sides: half of each
-                    e.elastic += 0.25 * law.kn * (rs - d).powi(2);
+                    e.elastic += 0.5 * law.kn * (rs - d).powi(2);
                     if law.has_friction() {
-                        e.elastic += 0.25 * law.kt * self.list.xi[e_idx].powi(2);
+                        e.elastic += 0.5 * law.kt * self.list.state[e_idx].xi.powi(2);
                     }
                 }
             }
@@ -365,9 +380,31 @@ impl System {
             period: self.cfg.period,
         };
         self.list = NeighbourList::build(&input, &self.list);
+        self.near_walls = self.walls_within_reach();
         self.rebuild = false;
         self.rebuilds += 1;
         Ok(())
+    }
+
+    /// Per body, a bit per wall closer than r + skin at the list build (a body moves less than
+    /// skin / 2 before the next build, so no other wall can touch it; driven bodies: none).
+    fn walls_within_reach(&self) -> Vec<u64> {
+        let (p, skin) = (&self.props, self.cfg.skin);
+        self.cur
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                if p.driven[i] {
+                    return 0;
+                }
+                self.cfg
+                    .walls
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, w)| wall_distance(w, d.x) < p.radius[i] + skin)
+                    .fold(0u64, |m, (k, _)| m | 1 << k)
+            })
+            .collect()
     }
 
     /// Every position finite, and the bounding box small enough for a cell list of O(N) cells.
@@ -408,7 +445,7 @@ impl System {
         (self.len() / (4 * rayon::current_num_threads())).clamp(64, 4096)
     }
 
-    /// One fused force + integration pass with kick factor 1 (a step) or ½ (the setup).
+    /// One force + integration step with kick factor 1 (a step) or ½ (the setup).
     fn pass(&mut self, kick: f64) {
         let friction = self.cfg.law.has_friction();
         let rotation = self.cfg.rotation;
@@ -427,66 +464,107 @@ impl System {
         self.rebuild = max_disp2 > half_skin * half_skin;
     }
 
+    /// Phase A computes each listed pair once (its force on the owner into `pair_force`, the
+    /// owner's sum with its walls and weight into `partial`); phase B adds each body's
+    /// reactions from the pairs it does not own (transposed list, fixed order) and integrates.
+    /// Returns the largest squared displacement since the list build.
     fn pass_with<const F: bool, const R: bool, const S: bool>(&mut self, kick: f64) -> f64 {
         let chunk = self.chunk_len();
         let n = self.len();
         let nw = self.cfg.walls.len();
+        let stride = nw.max(1);
+        if S {
+            self.mark_awake();
+        }
+        let view = ListView {
+            start: &self.list.start,
+            pair: &self.list.pair,
+            t_start: &self.list.t_start,
+            t_entry: &self.list.t_entry,
+            reference: &self.list.reference,
+        };
         let ctx = Pass {
             cfg: &self.cfg,
             p: &self.props,
             cur: &self.cur,
-            start: &self.list.start,
-            nbr: &self.list.nbr,
-            pair: &self.list.pair,
-            reference: &self.list.reference,
+            list: &view,
+            awake: &self.awake,
+            near_walls: &self.near_walls,
             kick,
         };
-        let xi_chunks = split_rows(&mut self.list.xi, &self.list.start, chunk, n, F);
-        let stride = nw.max(1);
-        let wall_chunks = self.wall_xi.par_chunks_mut(chunk * stride);
+        let state_chunks = split_rows(&mut self.list.state, &self.list.start, chunk, n);
+        self.partial
+            .par_chunks_mut(chunk)
+            .zip(state_chunks.into_par_iter())
+            .zip(self.wall_xi.par_chunks_mut(chunk * stride))
+            .enumerate()
+            .for_each(|(c, ((part, state), wxi))| {
+                let mut off = 0;
+                for (k, out) in part.iter_mut().enumerate() {
+                    let i = c * chunk + k;
+                    let len = ctx.list.start[i + 1] - ctx.list.start[i];
+                    let wrow = &mut wxi[k * stride..k * stride + nw];
+                    *out = ctx.own::<F, R, S>(i, &mut state[off..off + len], wrow);
+                    off += len;
+                }
+            });
+        let (pf, partial) = (&self.list.state[..], &self.partial[..]);
         self.nxt
             .par_chunks_mut(chunk)
             .zip(self.load.par_chunks_mut(chunk))
-            .zip(xi_chunks.into_par_iter())
-            .zip(wall_chunks)
             .enumerate()
-            .map(|(c, (((nxt, load), xi), wxi))| {
-                let mut off = 0;
+            .map(|(c, (nxt, load))| {
                 let mut max = 0.0f64;
                 for k in 0..nxt.len() {
                     let i = c * chunk + k;
-                    let len = ctx.start[i + 1] - ctx.start[i];
-                    let row = if F {
-                        &mut xi[off..off + len]
-                    } else {
-                        &mut [][..]
-                    };
-                    off += len;
-                    let wrow = &mut wxi[k * stride..k * stride + nw];
-                    let d2 = ctx.body::<F, R, S>(i, &mut nxt[k], &mut load[k], row, wrow);
+                    let d2 = ctx.body::<R, S>(i, &mut nxt[k], &mut load[k], partial[i], pf);
                     max = max.max(d2);
                 }
                 max
             })
             .reduce(|| 0.0, f64::max)
     }
+
+    /// Which bodies take part in this step: awake ones, and sleeping ones a moving body
+    /// touches.
+    fn mark_awake(&mut self) {
+        let rule = self.cfg.sleep.expect("sleep rule");
+        let (cur, p, l, period) = (&self.cur, &self.props, &self.list, self.cfg.period);
+        self.awake.resize(cur.len(), true);
+        self.awake.par_iter_mut().enumerate().for_each(|(i, a)| {
+            let me = &cur[i];
+            if !me.asleep {
+                *a = true;
+                return;
+            }
+            let own = l.nbr[l.start[i]..l.start[i + 1]].iter();
+            let others = l.t_owner[l.t_start[i]..l.t_start[i + 1]].iter();
+            *a = own.chain(others).any(|&j| {
+                let j = j as usize;
+                let o = &cur[j];
+                let moving =
+                    p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
+                let rs = p.radius[i] + p.radius[j];
+                let dx = nearest(me.x[0] - o.x[0], period);
+                !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+            });
+        });
+    }
 }
 
-/// Splits the per-entry histories into one slice per chunk of bodies (empty slices without
-/// friction).
-fn split_rows<'a>(
-    xi: &'a mut [f64],
-    start: &[usize],
-    chunk: usize,
-    n: usize,
-    history: bool,
-) -> Vec<&'a mut [f64]> {
+/// A body's own pairs' forces (those its row lists), walls and weight, from phase A.
+#[derive(Debug, Clone, Copy, Default)]
+struct Partial {
+    f: [f64; 2],
+    pn: f64,
+    torque: f64,
+}
+
+/// Splits a per-entry array into one slice per chunk of bodies.
+fn split_rows<'a, T>(v: &'a mut [T], start: &[usize], chunk: usize, n: usize) -> Vec<&'a mut [T]> {
     let chunks = n.div_ceil(chunk);
-    if !history {
-        return (0..chunks).map(|_| &mut [][..]).collect();
-    }
     let mut out = Vec::with_capacity(chunks);
-    let mut rest = xi;
+    let mut rest = v;
     for c in 0..chunks {
         let (lo, hi) = (start[c * chunk], start[((c + 1) * chunk).min(n)]);
         let (head, tail) = rest.split_at_mut(hi - lo);
@@ -541,33 +619,149 @@ impl Props {
     }
 }
 
-/// Read-only view of the current step for the parallel pass.
+/// The parts of the neighbour list a pass reads.
+struct ListView<'a> {
+    start: &'a [usize],
+    pair: &'a [PairConst],
+    t_start: &'a [usize],
+    t_entry: &'a [u32],
+    reference: &'a [[f64; 2]],
+}
+
+/// Read-only view of the current step for the parallel passes.
 struct Pass<'a> {
     cfg: &'a Config,
     p: &'a Props,
     cur: &'a [Dyn],
-    start: &'a [usize],
-    nbr: &'a [u32],
-    pair: &'a [PairConst],
-    reference: &'a [[f64; 2]],
+    list: &'a ListView<'a>,
+    /// Per body, whether it takes part in the step (sleeping only).
+    awake: &'a [bool],
+    near_walls: &'a [u64],
     kick: f64,
 }
 
 impl Pass<'_> {
-    /// Forces on body i and its update; returns its squared displacement since the list build.
+    /// Phase A for body i: the forces of the pairs its row lists (each stored for the
+    /// partner's reaction), its walls and its weight.
     #[inline(always)]
-    fn body<const F: bool, const R: bool, const S: bool>(
+    fn own<const F: bool, const R: bool, const S: bool>(
+        &self,
+        i: usize,
+        state: &mut [PairState],
+        wall_xi: &mut [f64],
+    ) -> Partial {
+        let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
+        let me = self.cur[i];
+        let awake_i = !S || self.awake[i];
+        let ri = p.radius[i];
+        let g = self.cfg.gravity;
+        let period = self.cfg.period;
+        let mut part = Partial {
+            f: [p.gmass[i] * g[0], p.gmass[i] * g[1]],
+            pn: 0.0,
+            torque: 0.0,
+        };
+        let pairs = &self.list.pair[self.list.start[i]..self.list.start[i + 1]];
+        for (pc, st) in pairs.iter().zip(state.iter_mut()) {
+            let j = pc.j as usize;
+            if S && !awake_i && !self.awake[j] {
+                continue;
+            }
+            let o = &self.cur[j];
+            let dx = [nearest(me.x[0] - o.x[0], period), me.x[1] - o.x[1]];
+            let d2 = dx[0] * dx[0] + dx[1] * dx[1];
+            if d2 >= pc.rs * pc.rs {
+                *st = PairState::default();
+                continue;
+            }
+            let dist = d2.sqrt();
+            let inv = 1.0 / dist;
+            let kin = Kinematics {
+                n: [dx[0] * inv, dx[1] * inv],
+                delta: pc.rs - dist,
+                dv: [me.v[0] - o.v[0], me.v[1] - o.v[1]],
+                spin: if R {
+                    ri * me.w + p.radius[j] * o.w
+                } else {
+                    0.0
+                },
+                sqrt_meff: pc.sqrt_meff,
+            };
+            let hist = if F { Some(&mut st.xi) } else { None };
+            let c = contact(law, &kin, hist, dt);
+            st.f = c.f;
+            st.normal = c.normal;
+            st.tangential = c.tangential;
+            part.f[0] += c.f[0];
+            part.f[1] += c.f[1];
+            part.pn += c.normal;
+            if R {
+                part.torque -= ri * c.tangential;
+            }
+        }
+        let near = self.near_walls[i];
+        if near != 0 && awake_i {
+            self.walls::<F, R>(i, &me, near, &mut part, wall_xi);
+        }
+        part
+    }
+
+    /// The contacts of grain i with the walls in `near` (a bit per wall), added to its
+    /// partial sums.
+    #[inline(always)]
+    fn walls<const F: bool, const R: bool>(
+        &self,
+        i: usize,
+        me: &Dyn,
+        mut near: u64,
+        part: &mut Partial,
+        wall_xi: &mut [f64],
+    ) {
+        let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
+        let ri = p.radius[i];
+        while near != 0 {
+            let w = near.trailing_zeros() as usize;
+            near &= near - 1;
+            let wall = &self.cfg.walls[w];
+            let d = wall_distance(wall, me.x);
+            if d >= ri {
+                if F {
+                    wall_xi[w] = 0.0;
+                }
+                continue;
+            }
+            let kin = Kinematics {
+                n: wall.normal,
+                delta: ri - d,
+                dv: me.v,
+                spin: if R { ri * me.w } else { 0.0 },
+                sqrt_meff: (1.0 / p.inv_mass[i]).sqrt(),
+            };
+            let hist = if F { Some(&mut wall_xi[w]) } else { None };
+            let c = contact(law, &kin, hist, dt);
+            part.f[0] += c.f[0];
+            part.f[1] += c.f[1];
+            part.pn += c.normal;
+            if R {
+                part.torque -= ri * c.tangential;
+            }
+        }
+    }
+
+    /// Phase B for body i: its partial sums plus the reactions of the pairs others own, then
+    /// its update; returns its squared displacement since the list build.
+    #[inline(always)]
+    fn body<const R: bool, const S: bool>(
         &self,
         i: usize,
         out: &mut Dyn,
         load: &mut Load,
-        xi: &mut [f64],
-        wall_xi: &mut [f64],
+        part: Partial,
+        pf: &[PairState],
     ) -> f64 {
         let me = self.cur[i];
-        let nb = &self.nbr[self.start[i]..self.start[i + 1]];
         if S && me.asleep {
-            if !self.woken(i, nb) {
+            if !self.awake[i] {
                 *out = me;
                 load.v_now = [0.0; 2];
                 load.w_now = 0.0;
@@ -575,9 +769,23 @@ impl Pass<'_> {
             }
             load.still = 0;
         }
-        let pairs = &self.pair[self.start[i]..self.start[i + 1]];
-        let (f, pn, torque) = self.gather::<F, R>(i, &me, nb, pairs, xi, wall_xi);
         let (p, dt, kick) = (self.p, self.cfg.dt, self.kick);
+        let Partial {
+            mut f,
+            mut pn,
+            mut torque,
+        } = part;
+        let ri = p.radius[i];
+        let l = self.list;
+        for &e in &l.t_entry[l.t_start[i]..l.t_start[i + 1]] {
+            let q = &pf[e as usize];
+            f[0] -= q.f[0];
+            f[1] -= q.f[1];
+            pn += q.normal;
+            if R {
+                torque -= ri * q.tangential;
+            }
+        }
         let a = [f[0] * p.inv_mass[i], f[1] * p.inv_mass[i]];
         let mut v = [me.v[0] + kick * dt * a[0], me.v[1] + kick * dt * a[1]];
         let h = (kick - 0.5) * dt;
@@ -613,106 +821,7 @@ impl Pass<'_> {
     }
 
     fn displacement2(&self, i: usize, x: [f64; 2]) -> f64 {
-        let r = self.reference[i];
+        let r = self.list.reference[i];
         (x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2)
-    }
-
-    /// A sleeping body wakes when an awake body that is driven or moving touches it.
-    fn woken(&self, i: usize, nb: &[u32]) -> bool {
-        let rule = self.cfg.sleep.as_ref().expect("sleep rule");
-        let me = &self.cur[i];
-        nb.iter().any(|&j| {
-            let j = j as usize;
-            let o = &self.cur[j];
-            let moving =
-                self.p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
-            let rs = self.p.radius[i] + self.p.radius[j];
-            let dx = nearest(me.x[0] - o.x[0], self.cfg.period);
-            !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
-        })
-    }
-
-    /// Contact forces (plus weight) on body i, its Σ F_n and its torque.
-    #[inline(always)]
-    fn gather<const F: bool, const R: bool>(
-        &self,
-        i: usize,
-        me: &Dyn,
-        nb: &[u32],
-        pairs: &[PairConst],
-        xi: &mut [f64],
-        wall_xi: &mut [f64],
-    ) -> ([f64; 2], f64, f64) {
-        let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
-        let ri = p.radius[i];
-        let inv_i = p.inv_mass[i];
-        let g = self.cfg.gravity;
-        let mut f = [p.gmass[i] * g[0], p.gmass[i] * g[1]];
-        let (mut pn, mut torque) = (0.0, 0.0);
-        for (k, (&j, pc)) in nb.iter().zip(pairs).enumerate() {
-            let j = j as usize;
-            let o = &self.cur[j];
-            let dx = [nearest(me.x[0] - o.x[0], self.cfg.period), me.x[1] - o.x[1]];
-            let d2 = dx[0] * dx[0] + dx[1] * dx[1];
-            if d2 >= pc.rs * pc.rs {
-                if F {
-                    xi[k] = 0.0;
-                }
-                continue;
-            }
-            let dist = d2.sqrt();
-            let inv = 1.0 / dist;
-            let n = [dx[0] * inv, dx[1] * inv];
-            let dv = [me.v[0] - o.v[0], me.v[1] - o.v[1]];
-            let spin = if R {
-                ri * me.w + p.radius[j] * o.w
-            } else {
-                0.0
-            };
-            let hist = if F { Some(&mut xi[k]) } else { None };
-            let k = Kinematics {
-                n,
-                delta: pc.rs - dist,
-                dv,
-                spin,
-                sqrt_meff: pc.sqrt_meff,
-            };
-            let c = contact(law, &k, hist, dt);
-            f[0] += c.f[0];
-            f[1] += c.f[1];
-            pn += c.normal;
-            if R {
-                torque -= ri * c.tangential;
-            }
-        }
-        if !p.driven[i] {
-            for (w, wall) in self.cfg.walls.iter().enumerate() {
-                let d = wall_distance(wall, me.x);
-                if d >= ri {
-                    if F {
-                        wall_xi[w] = 0.0;
-                    }
-                    continue;
-                }
-                let spin = if R { ri * me.w } else { 0.0 };
-                let hist = if F { Some(&mut wall_xi[w]) } else { None };
-                let sqrt_meff = (1.0 / inv_i).sqrt();
-                let k = Kinematics {
-                    n: wall.normal,
-                    delta: ri - d,
-                    dv: me.v,
-                    spin,
-                    sqrt_meff,
-                };
-                let c = contact(law, &k, hist, dt);
-                f[0] += c.f[0];
-                f[1] += c.f[1];
-                pn += c.normal;
-                if R {
-                    torque -= ri * c.tangential;
-                }
-            }
-        }
-        (f, pn, torque)
     }
 }
