@@ -7,10 +7,12 @@
 //! sum of the contact forces on the plough's discs, i.e. the force of the grains on the plough).
 //!
 //! Stages, one file each: `law` (contact law: linear spring–dashpot normal force from e_n,
-//! tangential spring with Coulomb truncation), `neighbours` (cell list → Verlet list with a
-//! skin), `system` (gathered forces, fused velocity-Verlet pass, sleeping), `bed` (pouring and
-//! settling, the settled-bed cache), `plough` (the blade as a row of driven discs), `output`
-//! (dump frames), `run` (the whole `simulate` run), `demo` (the embedded demo scene).
+//! tangential spring with Coulomb truncation), `neighbours` (cell list → half Verlet list with
+//! a skin, and its transpose), `system` (each contact computed once, reactions gathered in a
+//! fixed order, velocity Verlet, sleeping), `bed` (pouring and settling, the settled-bed
+//! cache), `plough` (the blade as a row of driven discs), `output` (dump frames, written while
+//! the run goes on), `run` (the whole `simulate` run), `demo` (the embedded demo scene),
+//! `incline` (the inclined-plane flow of Appendix B and its embedded scene).
 //!
 //! Geometry (documented choice): the container is three planar walls, the base y = 0 and the
 //! side walls x = 0 and x = `bed_length`, open at the top; walls act on grains only and carry
@@ -133,20 +135,32 @@ pub struct DemSettings {
     #[serde(default = "defaults::bed_cache")]
     pub bed_cache: String,
     /// x periodic with period `bed_length` (no side walls); positions in [0, bed_length).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_false")]
     pub periodic: bool,
     /// Inclination θ of the base in degrees: gravity is g (sin θ, −cos θ) in the base's frame
     /// (x down the slope, y normal to it). 0: the plough scene's −g ŷ.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub incline_deg: f64,
     /// A rough base: a row of touching fixed discs (Silbert et al. 2001's rough base, as a
     /// single row) of diameter `base_roughness` × the large grain diameter, centres on y = 0,
     /// of atom type `grains.wall_types[0]`, in place of the base wall. 0: the flat base wall.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub base_roughness: f64,
     /// Time dumped after the run-up of a flow without plough (the inclined plane), once steady.
-    #[serde(default = "defaults::sample_time")]
+    #[serde(
+        default = "defaults::sample_time",
+        skip_serializing_if = "defaults::is_sample_time"
+    )]
     pub sample_time: f64,
+}
+
+// The inclined-plane keys are written only when set, so that plough scenes serialise as before.
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_seed() -> u64 {
@@ -180,6 +194,9 @@ mod defaults {
     }
     pub fn sample_time() -> f64 {
         20.0
+    }
+    pub fn is_sample_time(v: &f64) -> bool {
+        *v == sample_time()
     }
     pub fn bed_cache() -> String {
         "auto".to_string()
