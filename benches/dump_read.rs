@@ -8,7 +8,9 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use espm::dump::write::c_general;
-use espm::dump::{Boundary, DumpSeries, Frame, ReadOptions, SimBox, Style, write_frame};
+use espm::dump::{
+    Boundary, DumpSeries, Frame, ReadOptions, SimBox, Style, parse_frame, write_frame,
+};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -143,6 +145,26 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             pool.install(|| DumpSeries::open(&dir, None, ReadOptions::default()).map(|s| s.len()))
         })
+    });
+    group.finish();
+    bench_parse_frame(c, &dir);
+}
+
+/// The parsing core alone: one frame's text, already in memory, parsed on one thread.
+fn bench_parse_frame(c: &mut Criterion, dir: &Path) {
+    let file = std::fs::read_dir(dir)
+        .expect("bench dir lists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x == "txt"))
+        .expect("a bench frame");
+    let text = std::fs::read(&file).expect("bench frame reads");
+    let mut group = c.benchmark_group("parse_frame");
+    group
+        .sample_size(30)
+        .throughput(Throughput::Bytes(text.len() as u64));
+    let mut frame = Frame::default();
+    group.bench_function("one_frame_in_memory", |b| {
+        b.iter(|| parse_frame(&text, 1, &mut frame).expect("bench frame parses"))
     });
     group.finish();
 }

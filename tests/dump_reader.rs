@@ -290,6 +290,7 @@ fn truncated_last_frame_fails_or_is_skipped_with_a_warning() {
     assert!(e.contains("dump.1000:17: truncated frame"), "{e}");
     let opts = ReadOptions {
         allow_partial: true,
+        ..ReadOptions::default()
     };
     let s = DumpSeries::open(&fixture("bad_truncated"), None, opts).unwrap();
     assert_eq!((s.len(), s.timestep(0)), (1, 0));

@@ -40,6 +40,65 @@ impl PosStyle {
     }
 }
 
+/// Which columns a reader converts; the others are stepped over. A run that uses only part
+/// of a dump (eq. 4.1 needs ids, types, positions in the plane, radii and the plough's
+/// forces, not velocities nor the grains' forces) reads it faster. Skipped columns are still checked for stray
+/// characters (`nan`, `inf`, words, binary data are errors), but not converted: a malformed
+/// number made of number characters (`1.2.3`) in a skipped column goes unnoticed, as with
+/// pandas' `usecols`. `id`, `type` and the radius are always read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Wanted {
+    /// Axes (x, y, z) of positions, velocities and forces. A position axis that is not wanted
+    /// reads as zeros, like one the dump lacks; scaled positions are read on every axis
+    /// (a triclinic box mixes them).
+    pub axes: [bool; 3],
+    /// Velocity columns (otherwise the frame has none).
+    pub velocities: bool,
+    /// Force columns: of which rows.
+    pub forces: ForceRows,
+    /// Extra columns kept, by name; `None` keeps all.
+    pub extras: Option<Vec<String>>,
+}
+
+/// The rows whose forces are converted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceRows {
+    /// None: the frame has no forces.
+    None,
+    /// Every row.
+    All,
+    /// Rows of this atom type (the plough's); the forces of other rows read as NaN.
+    OfType(i64),
+}
+
+impl Default for Wanted {
+    /// Every column.
+    fn default() -> Self {
+        Wanted {
+            axes: [true; 3],
+            velocities: true,
+            forces: ForceRows::All,
+            extras: None,
+        }
+    }
+}
+
+impl Wanted {
+    /// Whether a column of role `role` and name `name` is converted.
+    pub fn converts(&self, role: Role, name: &str) -> bool {
+        match role {
+            Role::Id | Role::Type | Role::Radius | Role::Diameter => true,
+            Role::Pos(style, a) => self.axes[a] || style.scaled(),
+            Role::Vel(a) => self.velocities && self.axes[a],
+            Role::Force(a) => self.forces != ForceRows::None && self.axes[a],
+            Role::Extra => self
+                .extras
+                .as_ref()
+                .is_none_or(|keep| keep.iter().any(|k| k == name)),
+        }
+    }
+}
+
 /// The meaning of one column name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Role {

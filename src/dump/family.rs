@@ -2,6 +2,7 @@
 //! (`plough.20500.0.txt` → `plough.#.#.txt`), and what a family holds, judged from the first
 //! bytes of its files (pure functions over names and bytes).
 
+use super::columns::Wanted;
 use super::header::parse_header;
 use super::rows::Layout;
 
@@ -51,7 +52,7 @@ impl Content {
 /// Classifies the first bytes `head` of a (decompressed) file.
 pub fn classify(head: &[u8]) -> Content {
     match parse_header(head, 1) {
-        Ok(h) => match Layout::new(&h.columns) {
+        Ok(h) => match Layout::new(&h.columns, &Wanted::default()) {
             Ok(_) => Content::AtomDump,
             Err(why) => Content::AtomDumpWithoutPositions(format!("{}: {why}", h.lines)),
         },

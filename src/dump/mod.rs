@@ -19,10 +19,12 @@ pub mod number;
 pub mod rows;
 pub mod scan;
 pub mod series;
+pub mod tokens;
 pub mod write;
 
+pub use columns::{ForceRows, Wanted};
 pub use error::{DumpError, ParseError, ParseErrorKind};
 pub use frame::{Boundary, Frame, SimBox};
-pub use rows::parse_frame;
+pub use rows::{parse_frame, parse_frame_wanted};
 pub use series::{DumpSeries, ReadOptions};
 pub use write::{Style, WriteError, write_frame};

@@ -7,11 +7,12 @@
 //! what the text can hold: a row takes at least two bytes per column, so an absurd
 //! `NUMBER OF ATOMS` reserves no more than the bytes that follow allow.
 
-use super::columns::{PosStyle, Role, role};
+use super::columns::{ForceRows, PosStyle, Role, Wanted, role};
 use super::error::{ParseError, ParseErrorKind};
 use super::frame::Frame;
 use super::header::{Header, describe, parse_header};
 use super::number::parse_f64;
+use super::tokens::Tokens;
 
 /// Where the values of one column go.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,7 +21,14 @@ enum Slot {
     Type,
     /// Index of a real-valued column buffer.
     Float(usize),
+    /// A real-valued column converted only on rows of [`Layout::row_type`].
+    OfType(usize),
+    /// A real-valued column not converted (see [`Wanted`]).
+    Skip,
 }
+
+/// The type of every atom of a dump without a `type` column.
+const UNTYPED: i64 = 1;
 
 /// How the columns of an `ITEM: ATOMS` line fill a frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,11 +45,14 @@ pub struct Layout {
     /// Buffer of the radius, and whether it holds diameters.
     radius: Option<(usize, bool)>,
     extra: Vec<usize>,
+    /// The type of the rows whose [`Slot::OfType`] columns are converted.
+    row_type: i64,
 }
 
 impl Layout {
-    /// The layout of `names`; an error when id or the positions are missing.
-    pub fn new(names: &[String]) -> Result<Layout, ParseErrorKind> {
+    /// The layout of `names`, converting the `wanted` columns; an error when id or the
+    /// positions are missing.
+    pub fn new(names: &[String], wanted: &Wanted) -> Result<Layout, ParseErrorKind> {
         for (i, n) in names.iter().enumerate() {
             if names[..i].contains(n) {
                 return Err(ParseErrorKind::DuplicateColumn(n.clone()));
@@ -59,21 +70,28 @@ impl Layout {
         let mut slots = Vec::with_capacity(names.len());
         let mut float_names = Vec::new();
         let mut float_of = vec![None; names.len()];
-        for (i, r) in roles.iter().enumerate() {
+        for (i, &r) in roles.iter().enumerate() {
             slots.push(match r {
                 Role::Id => Slot::Id,
                 Role::Type => Slot::Type,
+                _ if !wanted.converts(r, &names[i]) => Slot::Skip,
                 _ => {
                     float_of[i] = Some(float_names.len());
                     float_names.push(names[i].clone());
-                    Slot::Float(float_names.len() - 1)
+                    match (r, wanted.forces) {
+                        (Role::Force(_), ForceRows::OfType(_)) => {
+                            Slot::OfType(float_names.len() - 1)
+                        }
+                        _ => Slot::Float(float_names.len() - 1),
+                    }
                 }
             });
         }
         let buf = |r: Role| find(r).and_then(|i| float_of[i]);
-        let triple = |f: fn(usize) -> Role| {
-            let t = [buf(f(0)), buf(f(1)), buf(f(2))];
-            (t[0].is_some() && t[1].is_some()).then_some(t)
+        // A vector is there when the dump has its x and y components; unwanted ones read 0.
+        let triple = |f: fn(usize) -> Role, want: bool| {
+            let present = find(f(0)).is_some() && find(f(1)).is_some();
+            (want && present).then(|| [0, 1, 2].map(|a| buf(f(a))))
         };
         let radius = buf(Role::Radius)
             .map(|k| (k, false))
@@ -85,10 +103,14 @@ impl Layout {
             has_type: find(Role::Type).is_some(),
             pos_style,
             pos: [0, 1, 2].map(|a| buf(Role::Pos(pos_style, a))),
-            vel: triple(Role::Vel),
-            force: triple(Role::Force),
+            vel: triple(Role::Vel, wanted.velocities),
+            force: triple(Role::Force, wanted.forces != ForceRows::None),
             radius,
             extra: Vec::new(),
+            row_type: match wanted.forces {
+                ForceRows::OfType(t) => t,
+                _ => 0,
+            },
         };
         layout.extra = (0..layout.float_names.len())
             .filter(|&k| !layout.assigned(k))
@@ -152,12 +174,31 @@ impl Sink {
             f.reserve(rows);
         }
     }
+
+    /// Drops every value pushed after the first `rows` rows.
+    fn truncate(&mut self, rows: usize) {
+        self.id.truncate(rows);
+        self.kind.truncate(rows);
+        for f in &mut self.floats {
+            f.truncate(rows);
+        }
+    }
 }
 
 /// Parses one frame from the start of `bytes` into `frame` (refilling its buffers); returns
 /// the bytes used (the next frame, if any, starts there). `first_line` numbers the first line.
 pub fn parse_frame(bytes: &[u8], first_line: u64, frame: &mut Frame) -> Result<usize, ParseError> {
-    let mut asm = Assembler::new(frame);
+    parse_frame_wanted(bytes, first_line, frame, &Wanted::default())
+}
+
+/// [`parse_frame`], converting only the `wanted` columns.
+pub fn parse_frame_wanted(
+    bytes: &[u8],
+    first_line: u64,
+    frame: &mut Frame,
+    wanted: &Wanted,
+) -> Result<usize, ParseError> {
+    let mut asm = Assembler::new(frame, wanted.clone());
     let used = asm.add_piece(bytes, first_line)?;
     let rows_line = first_line + asm.header_lines[0];
     if let Some((first, dup)) = asm.first_duplicate() {
@@ -177,6 +218,7 @@ pub fn parse_frame(bytes: &[u8], first_line: u64, frame: &mut Frame) -> Result<u
 /// Joins the pieces of one timestep (per-processor files, or frames of per-rank files).
 #[derive(Debug, Default)]
 pub struct Assembler {
+    wanted: Wanted,
     pool: Vec<Vec<f64>>,
     first: Option<(Header, Layout)>,
     sink: Sink,
@@ -186,9 +228,10 @@ pub struct Assembler {
 }
 
 impl Assembler {
-    /// Starts a frame, taking `frame`'s buffers for reuse.
-    pub fn new(frame: &mut Frame) -> Assembler {
+    /// Starts a frame of the `wanted` columns, taking `frame`'s buffers for reuse.
+    pub fn new(frame: &mut Frame, wanted: Wanted) -> Assembler {
         Assembler {
+            wanted,
             pool: recycle(frame),
             ..Assembler::default()
         }
@@ -200,8 +243,8 @@ impl Assembler {
         let atoms_line = first_line + header.lines - 1;
         match &self.first {
             None => {
-                let layout =
-                    Layout::new(&header.columns).map_err(|k| ParseError::new(atoms_line, k))?;
+                let layout = Layout::new(&header.columns, &self.wanted)
+                    .map_err(|k| ParseError::new(atoms_line, k))?;
                 self.sink = Sink::new(&layout, &mut self.pool);
                 self.first = Some((header.clone(), layout));
             }
@@ -281,7 +324,7 @@ impl Assembler {
         frame.kind = std::mem::take(&mut sink.kind);
         if !layout.has_type {
             frame.kind.clear();
-            frame.kind.resize(n, 1);
+            frame.kind.resize(n, UNTYPED);
         }
         frame.id = std::mem::take(&mut sink.id);
         frame.timestep = header.timestep;
@@ -339,7 +382,9 @@ pub fn first_duplicate(ids: &[u64]) -> Option<(usize, usize)> {
     Some((earlier, later))
 }
 
-/// Parses `n` rows from the start of `bytes`; returns the position after them.
+/// Parses `n` rows from the start of `bytes`; returns the position after them. The fast
+/// reader goes first; on anything unusual its rows are dropped and the checking reader
+/// parses them again, to accept what it accepts and name the line of what it rejects.
 fn parse_rows(
     bytes: &[u8],
     n: u64,
@@ -349,6 +394,24 @@ fn parse_rows(
 ) -> Result<usize, ParseError> {
     let fit = bytes.len() / (2 * layout.slots.len());
     sink.reserve(n.min(fit as u64) as usize);
+    let before = sink.id.len();
+    if let Some(end) = fast_rows(bytes, n, layout, sink) {
+        return Ok(end);
+    }
+    sink.truncate(before);
+    checked_rows(bytes, n, layout, sink, first_line)
+}
+
+/// `n` rows read field by field, every field converted and checked (those of skipped
+/// columns too); the position after them, or the error of the first bad row.
+fn checked_rows(
+    bytes: &[u8],
+    n: u64,
+    layout: &Layout,
+    sink: &mut Sink,
+    first_line: u64,
+) -> Result<usize, ParseError> {
+    let before = sink.id.len();
     let mut pos = 0;
     for r in 0..n {
         match parse_row(bytes, pos, &layout.slots, sink) {
@@ -356,7 +419,75 @@ fn parse_rows(
             None => return Err(diagnose(bytes, pos, layout, n, r, first_line + r)),
         }
     }
+    blank_other_rows(layout, sink, before);
     Ok(pos)
+}
+
+/// Sets the [`Slot::OfType`] values of rows (from `from`) of other types to NaN, as the
+/// fast reader leaves them.
+fn blank_other_rows(layout: &Layout, sink: &mut Sink, from: usize) {
+    for slot in &layout.slots {
+        let Slot::OfType(k) = *slot else { continue };
+        for (i, v) in sink.floats[k].iter_mut().enumerate().skip(from) {
+            if sink.kind.get(i).copied().unwrap_or(UNTYPED) != layout.row_type {
+                *v = f64::NAN;
+            }
+        }
+    }
+}
+
+/// `n` rows of the plain form (fields of number characters separated by spaces or tabs, one
+/// row per line, no blank lines), fields found by [`Tokens`] and only those of converted
+/// columns read; the position after the rows, or `None` when the rows are not of that form.
+fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<usize> {
+    let mut tokens = Tokens::new(bytes);
+    let mut end = 0;
+    // Fields of [`Slot::OfType`] columns (buffer, position), read once the row's type is known.
+    let mut deferred = [(0, 0); 3];
+    for _ in 0..n {
+        let mut pending = 0;
+        for slot in &layout.slots {
+            let at = tokens.next_event()?;
+            let field = &bytes[at..];
+            if field[0] == b'\n' {
+                return None;
+            }
+            match *slot {
+                Slot::Skip => {}
+                Slot::OfType(k) => {
+                    *deferred.get_mut(pending)? = (k, at);
+                    pending += 1;
+                }
+                Slot::Float(k) => sink.floats[k].push(read_field(field, parse_f64)?),
+                Slot::Id => sink.id.push(read_field(field, parse_uint)?),
+                Slot::Type => sink.kind.push(read_field(field, parse_int)?),
+            }
+        }
+        let of_type = sink.kind.last().copied().unwrap_or(UNTYPED) == layout.row_type;
+        for &(k, at) in &deferred[..pending] {
+            let v = match of_type {
+                true => read_field(&bytes[at..], parse_f64)?,
+                false => f64::NAN,
+            };
+            sink.floats[k].push(v);
+        }
+        let newline = tokens.next_event()?;
+        if bytes[newline] != b'\n' {
+            return None;
+        }
+        end = newline + 1;
+    }
+    match tokens.first_stray() {
+        Some(at) if at < end => None,
+        _ => Some(end),
+    }
+}
+
+/// The number a field starts with, when a separator follows it.
+#[inline(always)]
+fn read_field<T>(field: &[u8], parse: fn(&[u8]) -> Option<(T, usize)>) -> Option<T> {
+    let (v, used) = parse(field)?;
+    matches!(field.get(used), Some(b' ' | b'\t' | b'\n')).then_some(v)
 }
 
 #[inline(always)]
@@ -373,11 +504,12 @@ fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> O
         }
         let rest = bytes.get(pos..)?;
         let used = match *slot {
-            Slot::Float(k) => {
+            Slot::Float(k) | Slot::OfType(k) => {
                 let (v, used) = parse_f64(rest)?;
                 sink.floats[k].push(v);
                 used
             }
+            Slot::Skip => parse_f64(rest)?.1,
             Slot::Id => {
                 let (v, used) = parse_uint(rest)?;
                 sink.id.push(v);
@@ -488,11 +620,13 @@ fn field_error(field: &[u8], slot: Slot, column: &str) -> Option<ParseErrorKind>
     let text = String::from_utf8_lossy(&field[..field.len().min(40)]).into_owned();
     let column = column.to_string();
     match slot {
-        Slot::Float(_) => match fast_float2::parse::<f64, _>(field) {
-            Ok(v) if v.is_finite() => None,
-            Ok(_) => Some(ParseErrorKind::NonFinite { column, text }),
-            Err(_) => Some(ParseErrorKind::BadNumber { column, text }),
-        },
+        Slot::Float(_) | Slot::OfType(_) | Slot::Skip => {
+            match fast_float2::parse::<f64, _>(field) {
+                Ok(v) if v.is_finite() => None,
+                Ok(_) => Some(ParseErrorKind::NonFinite { column, text }),
+                Err(_) => Some(ParseErrorKind::BadNumber { column, text }),
+            }
+        }
         Slot::Id => match parse_uint(field) {
             Some((_, used)) if used == field.len() => None,
             _ => Some(ParseErrorKind::BadInteger { column, text }),
@@ -518,6 +652,143 @@ mod tests {
 
     fn err_of(text: &str) -> ParseError {
         frame_of(text).expect_err("bad input must fail")
+    }
+
+    /// The rows of a frame by both readers: (fast, checked), with the position after them.
+    #[allow(clippy::type_complexity)]
+    fn both_readers(
+        text: &str,
+        wanted: &Wanted,
+    ) -> (Option<(usize, Sink)>, Result<(usize, Sink), ParseError>) {
+        let header = parse_header(text.as_bytes(), 1).unwrap();
+        let layout = Layout::new(&header.columns, wanted).unwrap();
+        let body = &text.as_bytes()[header.len..];
+        let mut fast = Sink::new(&layout, &mut Vec::new());
+        let mut checked = Sink::new(&layout, &mut Vec::new());
+        let end = fast_rows(body, header.natoms, &layout, &mut fast);
+        let end2 = checked_rows(body, header.natoms, &layout, &mut checked, 1);
+        (end.map(|e| (e, fast)), end2.map(|e| (e, checked)))
+    }
+
+    fn same_values(a: &Sink, b: &Sink) -> bool {
+        let bits = |s: &Sink| -> Vec<Vec<u64>> {
+            s.floats
+                .iter()
+                .map(|f| f.iter().map(|v| v.to_bits()).collect())
+                .collect()
+        };
+        a.id == b.id && a.kind == b.kind && bits(a) == bits(b)
+    }
+
+    /// The reading of a run of eq. 4.1 with plough type 2: x, y, the plough's forces.
+    fn pipeline_wanted() -> Wanted {
+        Wanted {
+            axes: [true, true, false],
+            velocities: false,
+            forces: ForceRows::OfType(2),
+            extras: Some(vec!["p".into()]),
+        }
+    }
+
+    #[test]
+    fn the_fast_reader_agrees_with_the_checked_one_and_is_taken_on_plain_rows() {
+        let mut s = 0x853c_49e6_748f_ea9b_u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 33
+        };
+        for case in 0..300 {
+            let n = 1 + next() % 40;
+            let mut text = format!(
+                "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n\
+                 0 1\n0 1\n0 1\nITEM: ATOMS fx type id x y z vx p radius\n"
+            );
+            let gap = ["\t", " ", "  "][case % 3];
+            for id in 1..=n {
+                let v = |s: u64| (s as f64 / 7e3 - 150.0) * 10f64.powi((s % 9) as i32 - 4);
+                let row: Vec<String> = vec![
+                    crate::dump::write::c_general(v(next()), 6),
+                    (1 + next() % 2).to_string(),
+                    id.to_string(),
+                    crate::dump::write::c_general(v(next()), 6),
+                    crate::dump::write::c_exp(v(next()), 16),
+                    "0".into(),
+                    format!("{}", v(next())),
+                    format!("{:.3}", v(next())),
+                    "0.335".into(),
+                ];
+                text += &row.join(gap);
+                text += [" \n", "\n"][case % 2];
+            }
+            for wanted in [Wanted::default(), pipeline_wanted()] {
+                let (fast, checked) = both_readers(&text, &wanted);
+                let (end, checked) = checked.unwrap();
+                let (fast_end, fast) = fast.expect("plain rows take the fast reader");
+                assert_eq!(fast_end, end);
+                assert!(same_values(&fast, &checked), "{text}");
+            }
+        }
+    }
+
+    #[test]
+    fn rows_out_of_the_plain_form_go_to_the_checked_reader() {
+        let ok = format!("{HEAD}ITEM: ATOMS id type x y\n1 1 0.5 0.5\n2 1 1.5 0.5\n3 2 2.5 0.5\n");
+        assert!(both_readers(&ok, &Wanted::default()).0.is_some());
+        for (from, to) in [
+            ("\n2 1", "\r\n2 1"),
+            ("\n2 1", "\n\n2 1"),
+            ("2 1 1.5", "2 1 +1.5"),
+            ("0.5\n3", "0.5 \t \n 3"),
+        ] {
+            let text = ok.replace(from, to);
+            match both_readers(&text, &Wanted::default()) {
+                (Some((end, f)), Ok((end2, checked))) => {
+                    assert!(end == end2 && same_values(&f, &checked), "{to:?}")
+                }
+                (None, checked) => assert!(
+                    to.contains('\r') || (to.contains("\n\n") && checked.is_err()),
+                    "{to:?}"
+                ),
+                (Some(_), Err(e)) => panic!("{to:?}: only the checked reader fails: {e}"),
+            }
+        }
+    }
+
+    #[test]
+    fn unwanted_columns_are_skipped_but_checked_for_stray_characters() {
+        let text = format!(
+            "{HEAD}ITEM: ATOMS id type x y z vx vy fx fy p q\n\
+             1 1 0.5 0.25 9 1 2 3 4 5 6\n2 2 1.5 0.75 9 1 2 -3 -4 5 6\n3 1 2.5 1 9 1 2 3 4 5 6\n"
+        );
+        let mut f = Frame::default();
+        parse_frame_wanted(text.as_bytes(), 1, &mut f, &pipeline_wanted()).unwrap();
+        assert_eq!(
+            f.pos,
+            [vec![0.5, 1.5, 2.5], vec![0.25, 0.75, 1.0], vec![0.0; 3]]
+        );
+        assert!(f.vel.is_none());
+        let force = f.force.as_ref().unwrap();
+        assert!(force[0][0].is_nan() && force[1][2].is_nan() && force[2][1] == 0.0);
+        assert_eq!((force[0][1], force[1][1]), (-3.0, -4.0));
+        assert_eq!(f.extra("p"), Some(&[5.0; 3][..]));
+        assert!(f.extra("q").is_none());
+        for (token, msg) in [
+            ("nan", "column `z`: `nan` is not a finite"),
+            ("-inf", "column `z`: `-inf` is not a finite"),
+            ("x", "column `z`: `x` is not a number"),
+        ] {
+            let text = text.replace(" 9 1 2 -3", &format!(" {token} 1 2 -3"));
+            let e = parse_frame_wanted(text.as_bytes(), 1, &mut f, &pipeline_wanted())
+                .expect_err(token);
+            assert_eq!(e.line, 11, "{e}");
+            assert!(e.to_string().contains(msg), "{e}");
+        }
+        // A malformed number of number characters in a skipped column is not converted.
+        let odd = text.replace(" 9 1 2 -3", " 9 1.2.3 2 -3");
+        assert!(parse_frame_wanted(odd.as_bytes(), 1, &mut f, &pipeline_wanted()).is_ok());
+        assert!(parse_frame(odd.as_bytes(), 1, &mut f).is_err());
     }
 
     #[test]

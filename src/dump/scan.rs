@@ -4,6 +4,7 @@
 //! in a reused buffer, so memory stays bounded by the buffer whatever the file's size. The
 //! scan works on any `BufRead` (a file, a gzip decoder, bytes in memory); it opens nothing.
 
+use super::columns::Wanted;
 use super::error::{ParseError, ParseErrorKind};
 use super::header::{MAX_HEADER_LINES, describe, parse_header};
 use super::rows::Layout;
@@ -59,7 +60,8 @@ pub fn scan(mut reader: impl BufRead) -> Result<StreamScan, ScanError> {
             Err(e) => return truncation(out, e, None, offset + head.len() as u64),
         };
         let atoms_line = line + header.lines - 1;
-        Layout::new(&header.columns).map_err(|k| ParseError::new(atoms_line, k))?;
+        Layout::new(&header.columns, &Wanted::default())
+            .map_err(|k| ParseError::new(atoms_line, k))?;
         if let Some(prev) = out.frames.last()
             && header.timestep <= prev.timestep
         {

@@ -12,6 +12,7 @@
 //! k frames of decompression. With one frame per `.gz` file (the usual case) each file is
 //! decompressed twice: once by the scan, once by the read.
 
+use super::columns::Wanted;
 use super::error::{DumpError, ParseError};
 use super::family::{Content, classify, family_name, glob_match};
 use super::frame::Frame;
@@ -26,12 +27,14 @@ use std::io::{self, BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-/// How to treat imperfect input.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// How to treat imperfect input, and what to read of each frame.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct ReadOptions {
     /// Skip a truncated last frame of a file (a simulation still writing it) with a warning,
     /// instead of failing.
     pub allow_partial: bool,
+    /// The columns converted (all by default).
+    pub wanted: Wanted,
 }
 
 /// One piece of a frame: a frame of one file.
@@ -60,6 +63,7 @@ const CURSORS_PER_FILE: usize = 2;
 /// A resolved dump family: its frames in timestep order.
 #[derive(Debug)]
 pub struct DumpSeries {
+    wanted: Wanted,
     files: Vec<Source>,
     frames: Vec<(u64, Vec<Piece>)>,
     skipped: Vec<String>,
@@ -117,6 +121,7 @@ impl DumpSeries {
             })
             .collect();
         Ok(DumpSeries {
+            wanted: opts.wanted,
             files,
             frames,
             skipped,
@@ -169,7 +174,7 @@ impl DumpSeries {
         })?;
         TEXT.with(|text| {
             let mut text = text.borrow_mut();
-            let mut asm = Assembler::new(frame);
+            let mut asm = Assembler::new(frame, self.wanted.clone());
             for p in pieces {
                 let src = &self.files[p.file];
                 self.load(src, &p.index, &mut text)?;

@@ -6,7 +6,7 @@
 //! V = U − v_c x̂ in the plough frame; the plough's tip per frame ([`PloughState`]), from which
 //! the direct DEM force and the blade top also come.
 
-use crate::dump::Frame;
+use crate::dump::{ForceRows, Frame, Wanted};
 use crate::scene::{Plane, Scene};
 
 /// Where a velocity comes from.
@@ -61,6 +61,24 @@ impl SampleSettings {
             source,
             pressure_column: "pressure".to_string(),
             lab_frame: false,
+        }
+    }
+
+    /// The dump columns sampling reads (ids, types and radii always): positions in the
+    /// plane, forces (the plough's sum is the direct DEM force), velocities only when they
+    /// come from the dump, and the pressure column.
+    pub fn wanted(&self) -> Wanted {
+        let mut axes = [false; 3];
+        axes[0] = true;
+        axes[self.plane.vertical_axis()] = true;
+        Wanted {
+            axes,
+            velocities: self.source == VelocitySource::DumpColumns,
+            forces: match self.lab_frame {
+                true => ForceRows::None,
+                false => ForceRows::OfType(self.plough_type),
+            },
+            extras: Some(vec![self.pressure_column.clone()]),
         }
     }
 

@@ -6,7 +6,7 @@ use super::velocity_csv;
 use crate::atomic_write::write_atomic;
 use crate::dump::{DumpSeries, ReadOptions};
 use crate::grid::Window;
-use crate::kinematics::samples::PloughState;
+use crate::kinematics::samples::{PloughState, SampleSettings};
 use crate::kinetics::force::DemForce;
 use crate::scene::Scene;
 use std::fmt;
@@ -118,6 +118,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         plan.glob.as_deref(),
         ReadOptions {
             allow_partial: plan.allow_partial,
+            wanted: SampleSettings::from_scene(&plan.scene, plan.collect.source).wanted(),
         },
     )?;
     let collected = collect(&series, &plan.scene, &plan.collect)?;
