@@ -16,7 +16,7 @@ const POW10: [f64; 23] = [
 /// The finite number at the start of `b` and the bytes it takes, or `None` when no number
 /// is there or it is not finite (`inf`, `nan`, overflow). The fast path yields only finite
 /// values.
-#[inline]
+#[inline(always)]
 pub fn parse_f64(b: &[u8]) -> Option<(f64, usize)> {
     fast_path(b).or_else(|| slow_path(b))
 }

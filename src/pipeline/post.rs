@@ -271,13 +271,14 @@ pub fn write_outputs(
     let k = result.kinetics.last().context("no time window")?;
     let set = field_set(kin, k, scene);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut written = Vec::new();
-    let h5 = out.join("fields.h5");
-    crate::output::h5::write_h5(&set, &h5)?;
-    written.push(h5);
-    let vti = out.join("fields.vti");
-    crate::output::vti::write_vti(&set, &vti)?;
-    written.push(vti);
+    let (h5, vti) = (out.join("fields.h5"), out.join("fields.vti"));
+    let (wrote_h5, wrote_vti) = rayon::join(
+        || crate::output::h5::write_h5(&set, &h5),
+        || crate::output::vti::write_vti(&set, &vti),
+    );
+    wrote_h5?;
+    wrote_vti?;
+    let mut written = vec![h5, vti];
     if let Some(y) = profile_y {
         written.push(crate::output::profile::write_profile(&set, y, out)?);
     }

@@ -125,7 +125,6 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let collect_seconds = started.elapsed().as_secs_f64();
     let mut warnings = series.warnings().to_vec();
     warnings.extend(collected.warnings.iter().cloned());
-    let mut outputs = write_velocity(plan, &collected)?;
     let input = PostInput {
         field: &collected.field,
         surface: SurfaceSource::SolidFraction,
@@ -139,7 +138,12 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
             .map(|w| dem_force(&collected.plough, w))
             .collect(),
     };
-    let result = solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density)?;
+    // The binned field is written while the ESPM solve runs.
+    let (written, result) = rayon::join(
+        || write_velocity(plan, &collected),
+        || solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density),
+    );
+    let (mut outputs, result) = (written?, result?);
     let mut forces = forces_json(&result, &input, &plan.scene, &warnings)?;
     if plan.sensitivity {
         let rho = result.kinetics.last().map_or(f64::NAN, |k| k.rho);
