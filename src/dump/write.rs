@@ -114,6 +114,10 @@ fn source<'a>(frame: &'a Frame, name: &str) -> Result<Source<'a>, WriteError> {
         column: name.to_string(),
     };
     let extra = || frame.extra(name).map(Source::Float).ok_or_else(missing);
+    // Positions of a second style (`x` and `zu` both) were kept by name.
+    if let (Role::Pos(..), Some(kept)) = (role(name), frame.extra(name)) {
+        return Ok(Source::Float(kept));
+    }
     Ok(match role(name) {
         Role::Id => Source::Id,
         Role::Type => Source::Type,
@@ -379,6 +383,22 @@ mod tests {
             -0.5 60\n0 40\n-0.5 0.5\nITEM: ATOMS x id diameter ys \n\
             0.1 7 0.67 2.5e-9 \n2 3 0.47 0.08125 \n";
         assert_eq!(String::from_utf8(out).unwrap(), expected);
+    }
+
+    #[test]
+    fn positions_of_a_second_style_round_trip_by_name() {
+        // Found by the fuzzer: `zu` beside `z` is kept as an extra, and must be written
+        // from there, not from the frame's positions.
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n\
+            0 1\n0 1\n0 1\nITEM: ATOMS id x y z zu\n1 0.5 0.5 0 2\n2 0.25 0.5 0 -1\n";
+        let mut frame = Frame::default();
+        crate::dump::parse_frame(text.as_bytes(), 1, &mut frame).unwrap();
+        let mut out = Vec::new();
+        write_frame(&mut out, &frame, Style::Lammps).unwrap();
+        let mut again = Frame::default();
+        crate::dump::parse_frame(&out, 1, &mut again).unwrap();
+        assert_eq!(again.extra("zu"), Some(&[2.0, -1.0][..]));
+        assert_eq!(again.pos[2], [0.0, 0.0]);
     }
 
     #[test]
