@@ -157,10 +157,14 @@ struct Sink {
 }
 
 impl Sink {
-    fn new(layout: &Layout, pool: &mut Vec<Vec<f64>>) -> Sink {
+    /// Buffers for `layout`'s columns, taken from `pool` (ids and types from `ints`).
+    fn new(layout: &Layout, pool: &mut Vec<Vec<f64>>, ints: &mut (Vec<u64>, Vec<i64>)) -> Sink {
+        let (mut id, mut kind) = std::mem::take(ints);
+        id.clear();
+        kind.clear();
         Sink {
-            id: Vec::new(),
-            kind: Vec::new(),
+            id,
+            kind,
             floats: (0..layout.float_names.len())
                 .map(|_| pool.pop().unwrap_or_default())
                 .collect(),
@@ -220,6 +224,8 @@ pub fn parse_frame_wanted(
 pub struct Assembler {
     wanted: Wanted,
     pool: Vec<Vec<f64>>,
+    /// The id and type buffers of the frame being refilled.
+    ints: (Vec<u64>, Vec<i64>),
     first: Option<(Header, Layout)>,
     sink: Sink,
     /// Header lines of each piece, and the row count before it.
@@ -232,6 +238,10 @@ impl Assembler {
     pub fn new(frame: &mut Frame, wanted: Wanted) -> Assembler {
         Assembler {
             wanted,
+            ints: (
+                std::mem::take(&mut frame.id),
+                std::mem::take(&mut frame.kind),
+            ),
             pool: recycle(frame),
             ..Assembler::default()
         }
@@ -245,7 +255,7 @@ impl Assembler {
             None => {
                 let layout = Layout::new(&header.columns, &self.wanted)
                     .map_err(|k| ParseError::new(atoms_line, k))?;
-                self.sink = Sink::new(&layout, &mut self.pool);
+                self.sink = Sink::new(&layout, &mut self.pool, &mut self.ints);
                 self.first = Some((header.clone(), layout));
             }
             Some((_, layout)) if layout.names != header.columns => {
@@ -336,7 +346,7 @@ impl Assembler {
     }
 }
 
-/// Empties `frame`, handing back its real-valued buffers for reuse.
+/// Empties `frame`'s real-valued buffers, handing them back for reuse.
 fn recycle(frame: &mut Frame) -> Vec<Vec<f64>> {
     let mut pool: Vec<Vec<f64>> = std::mem::take(&mut frame.pos).into();
     pool.extend(frame.vel.take().into_iter().flatten());
@@ -344,8 +354,6 @@ fn recycle(frame: &mut Frame) -> Vec<Vec<f64>> {
     pool.extend(frame.radius.take());
     pool.extend(frame.extra.drain(..).map(|(_, v)| v));
     pool.iter_mut().for_each(Vec::clear);
-    frame.id.clear();
-    frame.kind.clear();
     pool
 }
 
@@ -663,8 +671,8 @@ mod tests {
         let header = parse_header(text.as_bytes(), 1).unwrap();
         let layout = Layout::new(&header.columns, wanted).unwrap();
         let body = &text.as_bytes()[header.len..];
-        let mut fast = Sink::new(&layout, &mut Vec::new());
-        let mut checked = Sink::new(&layout, &mut Vec::new());
+        let mut fast = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
+        let mut checked = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
         let end = fast_rows(body, header.natoms, &layout, &mut fast);
         let end2 = checked_rows(body, header.natoms, &layout, &mut checked, 1);
         (end.map(|e| (e, fast)), end2.map(|e| (e, checked)))

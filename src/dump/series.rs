@@ -5,7 +5,7 @@
 //! (per-processor files). [`DumpSeries::read`] then parses any frame on demand, from `&self`,
 //! so frames may be read in parallel; memory stays bounded by one frame per reading thread.
 //!
-//! Plain files are read by seeking to the frame. gzip files (found by their magic bytes, any
+//! Plain files are mapped into memory a frame at a time. gzip files (found by their magic bytes, any
 //! name) cannot seek: a frame is reached by decompressing from the start of its file, except
 //! that a reader left after a frame is kept (a few per file) and reused for a later one, so
 //! reading a multi-frame `.gz` file in order decompresses it once; out of order, frame k costs
@@ -177,8 +177,19 @@ impl DumpSeries {
             let mut asm = Assembler::new(frame, self.wanted.clone());
             for p in pieces {
                 let src = &self.files[p.file];
-                self.load(src, &p.index, &mut text)?;
-                asm.add_piece(&text, p.index.line)
+                let io_err = |source| DumpError::Io {
+                    path: src.path.clone(),
+                    source,
+                };
+                let mapped;
+                let bytes: &[u8] = if src.gzip {
+                    self.load(src, &p.index, &mut text).map_err(io_err)?;
+                    &text
+                } else {
+                    mapped = map_piece(&src.path, &p.index).map_err(io_err)?;
+                    &mapped
+                };
+                asm.add_piece(bytes, p.index.line)
                     .map_err(|e| parse_error(&src.path, e))?;
             }
             if let Some((a, b)) = asm.first_duplicate() {
@@ -215,20 +226,11 @@ impl DumpSeries {
         }
     }
 
-    /// Loads the text of one piece into `text`.
-    fn load(&self, src: &Source, at: &FrameIndex, text: &mut Vec<u8>) -> Result<(), DumpError> {
-        let io_err = |source| DumpError::Io {
-            path: src.path.clone(),
-            source,
-        };
-        if !src.gzip {
-            let mut f = File::open(&src.path).map_err(io_err)?;
-            f.seek(SeekFrom::Start(at.offset)).map_err(io_err)?;
-            return read_len(f, at.len, text).map_err(io_err);
-        }
-        let mut cursor = self.cursor(src, at.offset).map_err(io_err)?;
-        skip_bytes(&mut cursor.1, at.offset - cursor.0).map_err(io_err)?;
-        read_len(&mut cursor.1, at.len, text).map_err(io_err)?;
+    /// Decompresses the text of one piece of a gzip file into `text`.
+    fn load(&self, src: &Source, at: &FrameIndex, text: &mut Vec<u8>) -> io::Result<()> {
+        let mut cursor = self.cursor(src, at.offset)?;
+        skip_bytes(&mut cursor.1, at.offset - cursor.0)?;
+        read_len(&mut cursor.1, at.len, text)?;
         cursor.0 = at.offset + at.len;
         if cursor.0 < src.text_len {
             let mut pool = src.cursors.lock().unwrap_or_else(|e| e.into_inner());
@@ -262,6 +264,30 @@ fn parse_error(path: &Path, source: ParseError) -> DumpError {
 
 fn gz_reader(f: File) -> GzReader {
     BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f))
+}
+
+/// The text of one piece of a plain file, mapped into memory: the parser reads the page
+/// cache directly, with no copy (reading a frame into a buffer first cost as much as
+/// parsing a third of it). The file must still hold the piece; a file cut shorter by
+/// another process while it is mapped would end the run with SIGBUS, as for any reader of
+/// mapped files, so the length is checked at mapping time.
+fn map_piece(path: &Path, at: &FrameIndex) -> io::Result<memmap2::Mmap> {
+    let f = File::open(path)?;
+    if f.metadata()?.len() < at.offset + at.len {
+        return Err(io::Error::new(
+            io::ErrorKind::UnexpectedEof,
+            "the file is shorter than when it was scanned",
+        ));
+    }
+    // SAFETY: the map is read-only and private to this read; its length was checked
+    // against the file above (see the doc comment for files truncated meanwhile).
+    unsafe {
+        memmap2::MmapOptions::new()
+            .offset(at.offset)
+            .len(at.len as usize)
+            .populate()
+            .map(&f)
+    }
 }
 
 /// Reads exactly `n` bytes into `text` (emptied first), without zeroing its buffer first.

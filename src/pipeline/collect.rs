@@ -172,14 +172,25 @@ pub fn collect_with(
         counts = tally(counts, &s);
         batch.binners[0].add_pair(0, plough[0].t, &s.samples);
     }
+    let cap = batch.capacity();
+    let mut ahead = Ahead::new(cap);
     let mut start = 1;
+    if start < n {
+        ahead.read(src, start, (start + cap).min(n))?;
+    }
     while start < n {
-        let end = (start + batch.capacity()).min(n);
-        batch.read(src, start, end)?;
-        let c = batch.sample_and_bin(start, &ss, pairs_needed, &time)?;
+        let end = start + ahead.len;
+        batch.take_frames(&mut ahead);
+        // The next batch is read while this one is sampled and binned.
+        let next = (end < n).then(|| (end, (end + cap).min(n)));
+        let (binned, read) = rayon::join(
+            || batch.sample_and_bin(start, &ss, pairs_needed, &time),
+            || next.map_or(Ok(()), |(a, b)| ahead.read(src, a, b)),
+        );
+        let c = binned?;
+        read?;
         counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
         plough.extend(batch.plough[..end - start].iter().flatten());
-        batch.keep_last();
         bar.inc((end - start) as u64);
         start = end;
     }
@@ -206,6 +217,30 @@ pub fn collect_with(
         samples: counts.0,
         warnings,
     })
+}
+
+/// The frames of the next batch, read in parallel while the current one is binned.
+struct Ahead {
+    frames: Vec<Frame>,
+    len: usize,
+}
+
+impl Ahead {
+    fn new(capacity: usize) -> Ahead {
+        Ahead {
+            frames: (0..capacity).map(|_| Frame::default()).collect(),
+            len: 0,
+        }
+    }
+
+    /// Reads frames `start..end` of `src`.
+    fn read(&mut self, src: &dyn FrameSource, start: usize, end: usize) -> anyhow::Result<()> {
+        self.len = end - start;
+        self.frames[..self.len]
+            .par_iter_mut()
+            .enumerate()
+            .try_for_each(|(k, f)| src.read_into(start + k, f))
+    }
 }
 
 /// Frames read together, their samples, and the binners, buffers reused from batch to batch:
@@ -241,13 +276,12 @@ impl Batch {
         self.samples.len()
     }
 
-    /// Reads frames `start..end` of `src` into slots 1..
-    fn read(&mut self, src: &dyn FrameSource, start: usize, end: usize) -> anyhow::Result<()> {
-        self.len = end - start;
-        self.frames[1..=self.len]
-            .par_iter_mut()
-            .enumerate()
-            .try_for_each(|(k, f)| src.read_into(start + k, f))
+    /// Takes the frames read ahead into slots 1.., keeping the last frame of this batch in
+    /// slot 0, to pair with the first of the next; `ahead` gets the old buffers.
+    fn take_frames(&mut self, ahead: &mut Ahead) {
+        self.frames.swap(0, self.len);
+        self.frames[1..].swap_with_slice(&mut ahead.frames);
+        self.len = ahead.len;
     }
 
     /// The plough of every frame of the batch (frame `start` first); the samples of every
@@ -289,11 +323,6 @@ impl Batch {
             })
             .try_reduce(|| (0, 0, 0), |x, y| Ok((x.0 + y.0, x.1 + y.1, x.2 + y.2)))
             .map_err(|e: SampleError| anyhow::anyhow!(e))
-    }
-
-    /// Moves the batch's last frame to slot 0, to pair with the next batch's first.
-    fn keep_last(&mut self) {
-        self.frames.swap(0, self.len);
     }
 
     /// The binned field: the binners merged in slot order.
