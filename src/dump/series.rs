@@ -433,7 +433,76 @@ fn open_text(path: &Path) -> io::Result<(bool, Box<dyn BufRead>)> {
     if n == 2 && magic == [0x1f, 0x8b] {
         Ok((true, Box::new(gz_reader(f))))
     } else {
-        Ok((false, Box::new(BufReader::with_capacity(1 << 18, f))))
+        Ok((false, Box::new(MappedReader::new(f, MAP_WINDOW)?)))
+    }
+}
+
+/// Bytes of a plain file mapped at once by [`MappedReader`].
+const MAP_WINDOW: usize = 8 << 20;
+
+/// A plain file read through a sliding memory map: like a `BufReader`, but the bytes are
+/// not copied out of the page cache first. At most [`MAP_WINDOW`] bytes are mapped at a
+/// time, so memory stays bounded whatever the size of the file; the length is the file's
+/// when it was opened (a file a simulation is still appending to is read that far).
+struct MappedReader {
+    file: File,
+    len: u64,
+    window: usize,
+    /// The current window, and its start in the file.
+    map: Option<memmap2::Mmap>,
+    start: u64,
+    /// Bytes of the window consumed.
+    pos: usize,
+}
+
+impl MappedReader {
+    /// A reader of `file` mapping `window` bytes at a time.
+    fn new(file: File, window: usize) -> io::Result<MappedReader> {
+        Ok(MappedReader {
+            len: file.metadata()?.len(),
+            file,
+            window,
+            map: None,
+            start: 0,
+            pos: 0,
+        })
+    }
+}
+
+impl BufRead for MappedReader {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        if let Some(map) = self.map.take_if(|m| self.pos == m.len()) {
+            self.start += map.len() as u64;
+            self.pos = 0;
+        }
+        if self.map.is_none() && self.start < self.len {
+            let n = self.window.min((self.len - self.start) as usize);
+            // SAFETY: read-only and private to this reader, within the length the file had
+            // when opened (see [`map_piece`] on files truncated meanwhile).
+            let map = unsafe {
+                memmap2::MmapOptions::new()
+                    .offset(self.start)
+                    .len(n)
+                    .populate()
+                    .map(&self.file)?
+            };
+            self.map = Some(map);
+        }
+        Ok(self.map.as_ref().map_or(&[], |m| &m[self.pos..]))
+    }
+
+    fn consume(&mut self, amt: usize) {
+        self.pos += amt;
+    }
+}
+
+impl Read for MappedReader {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let available = self.fill_buf()?;
+        let n = available.len().min(buf.len());
+        buf[..n].copy_from_slice(&available[..n]);
+        self.consume(n);
+        Ok(n)
     }
 }
 
@@ -505,5 +574,36 @@ fn warn_uneven(by_step: &BTreeMap<u64, Vec<Piece>>, warnings: &mut Vec<String>, 
             "{} more timesteps with an unusual piece count",
             odd.len() - 5
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_mapped_reader_reads_a_file_across_its_windows() {
+        let text: Vec<u8> = (0..10_000u32)
+            .flat_map(|i| format!("{i} {}\n", i * 7).into_bytes())
+            .collect();
+        let file = tempfile::NamedTempFile::new().unwrap();
+        std::fs::write(file.path(), &text).unwrap();
+        for window in [100, 4096, 5000, 1 << 20] {
+            let mut r = MappedReader::new(File::open(file.path()).unwrap(), window).unwrap();
+            let mut lines = Vec::new();
+            let mut line = Vec::new();
+            while r.read_until(b'\n', &mut line).unwrap() > 0 {
+                lines.push(std::mem::take(&mut line));
+            }
+            assert_eq!(lines.concat(), text, "window {window}");
+            assert_eq!(lines.len(), 10_000);
+            let mut all = Vec::new();
+            let mut r = MappedReader::new(File::open(file.path()).unwrap(), window).unwrap();
+            r.read_to_end(&mut all).unwrap();
+            assert_eq!(all, text);
+        }
+        let empty = tempfile::NamedTempFile::new().unwrap();
+        let mut r = MappedReader::new(File::open(empty.path()).unwrap(), 4096).unwrap();
+        assert!(r.fill_buf().unwrap().is_empty());
     }
 }
