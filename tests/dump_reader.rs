@@ -349,10 +349,120 @@ fn bad_inputs_name_file_and_line() {
         ("bad_binary", "dump.1000:1: expected"),
         ("bad_binary", "binary data"),
     ];
-    for (case, msg) in cases {
-        let e = error_of(case, ReadOptions::default());
-        assert!(e.contains(msg), "{case}: `{e}` lacks `{msg}`");
+    for trust_names in [false, true] {
+        let opts = ReadOptions {
+            trust_names,
+            ..ReadOptions::default()
+        };
+        for (case, msg) in cases {
+            let e = error_of(case, opts.clone());
+            assert!(
+                e.contains(msg),
+                "{case} ({trust_names}): `{e}` lacks `{msg}`"
+            );
+        }
     }
+}
+
+fn trusting() -> ReadOptions {
+    ReadOptions {
+        trust_names: true,
+        ..ReadOptions::default()
+    }
+}
+
+#[test]
+fn trusting_names_reads_every_fixture_alike() {
+    for case in [
+        "gzip",
+        "gzip_multi",
+        "lammps_unpadded",
+        "liggghts_multi",
+        "pieces4",
+        "triclinic_scaled",
+    ] {
+        let full = frames(&open(case));
+        let quick = DumpSeries::open(&fixture(case), None, trusting()).unwrap();
+        assert_eq!(
+            format!("{full:?}"),
+            format!("{:?}", frames(&quick)),
+            "{case}"
+        );
+    }
+}
+
+/// A directory of frames 0, 1000, 2000 (one file each, named by timestep), with `edit`
+/// applied to the text of the file of timestep 1000.
+fn per_step_dir(edit: impl Fn(String) -> String) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for step in [0u64, 1000, 2000] {
+        let mut text = Vec::new();
+        write_frame(&mut text, &lattice(step, 5), Style::Lammps).unwrap();
+        let mut text = String::from_utf8(text).unwrap();
+        if step == 1000 {
+            text = edit(text);
+        }
+        std::fs::write(dir.path().join(format!("dump.{step}.txt")), text).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn files_named_by_timestep_are_scanned_to_their_header_only() {
+    // A bad row in the middle: the full scan does not see it (rows are counted, not read)
+    // but a row too many is; the header-only scan leaves both to the read, which names
+    // the line.
+    let dir = per_step_dir(|t| format!("{t}99 1 0 0 0\n"));
+    let e = DumpSeries::open(dir.path(), None, ReadOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("dump.1000.txt:15: NUMBER OF ATOMS says 5"),
+        "{e}"
+    );
+    let s = DumpSeries::open(dir.path(), None, trusting()).unwrap();
+    let mut f = Frame::default();
+    s.read(0, &mut f).unwrap();
+    let e = s.read(1, &mut f).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("dump.1000.txt:15: NUMBER OF ATOMS says 5"),
+        "{e}"
+    );
+    // The last timestep is scanned in full: a simulation may be writing it.
+    let dir = per_step_dir(|t| t);
+    let last = dir.path().join("dump.2000.txt");
+    let text = std::fs::read_to_string(&last).unwrap();
+    std::fs::write(&last, &text[..text.len() - 3]).unwrap();
+    let opts = ReadOptions {
+        allow_partial: true,
+        ..trusting()
+    };
+    let s = DumpSeries::open(dir.path(), None, opts).unwrap();
+    assert_eq!(s.len(), 2);
+    assert!(
+        s.warnings()[0].contains("dump.2000.txt:14: truncated frame"),
+        "{:?}",
+        s.warnings()
+    );
+}
+
+#[test]
+fn a_second_frame_in_a_file_named_for_one_is_an_error_only_when_names_are_trusted() {
+    let dir = per_step_dir(|t| {
+        let second = t.replace("TIMESTEP\n1000\n", "TIMESTEP\n1500\n");
+        format!("{t}{second}")
+    });
+    let full = DumpSeries::open(dir.path(), None, ReadOptions::default()).unwrap();
+    assert_eq!(full.len(), 4);
+    let s = DumpSeries::open(dir.path(), None, trusting()).unwrap();
+    assert_eq!(s.len(), 3);
+    let e = s.read(1, &mut Frame::default()).unwrap_err();
+    assert!(e.is_second_frame(), "{e}");
+    assert!(
+        e.to_string()
+            .contains("dump.1000.txt:15: a second frame starts here"),
+        "{e}"
+    );
 }
 
 #[test]

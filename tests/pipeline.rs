@@ -139,6 +139,38 @@ fn a_sheared_lattice_bins_to_the_imposed_velocity_through_files() {
 }
 
 #[test]
+fn a_file_named_for_one_timestep_but_holding_two_is_read_in_full() {
+    let dumps = tempfile::tempdir().unwrap();
+    write_lattice_dumps(dumps.path(), 0.5, 0.4, 2.0);
+    std::fs::write(
+        dumps.path().join("scene.toml"),
+        "dt = 1.0e-4\n[plough]\nspeed = 2.0\ndepth = 3.0\n[espm]\ndensity = 1.0\n",
+    )
+    .unwrap();
+    let run = || {
+        let out = tempfile::tempdir().unwrap();
+        let o = espm_post(&[
+            dumps.path().to_str().unwrap(),
+            "--out",
+            out.path().to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        std::fs::read_to_string(out.path().join("velocity.csv")).unwrap()
+    };
+    let separate = run();
+    // lattice.200.txt now also holds timestep 300: the header-only scan of files named by
+    // their timestep is wrong about it, and the run scans every file in full instead.
+    let (a, b) = (
+        dumps.path().join("lattice.200.txt"),
+        dumps.path().join("lattice.300.txt"),
+    );
+    let joined = std::fs::read_to_string(&a).unwrap() + &std::fs::read_to_string(&b).unwrap();
+    std::fs::write(&a, joined).unwrap();
+    std::fs::remove_file(&b).unwrap();
+    assert_eq!(run(), separate);
+}
+
+#[test]
 fn bad_input_names_the_place_and_writes_nothing() {
     let out = tempfile::tempdir().unwrap();
     let empty = tempfile::tempdir().unwrap();

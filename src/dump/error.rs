@@ -39,6 +39,10 @@ pub enum ParseErrorKind {
     PieceColumns { expected: String },
     #[error("timestep {this} follows timestep {previous} in the same file")]
     TimestepOrder { previous: u64, this: u64 },
+    #[error(
+        "a second frame starts here, in a file named for its first timestep {timestep} (LAMMPS writes one frame per file when the dump's name holds `*`): split the file, or rename it without that number"
+    )]
+    SecondFrame { timestep: u64 },
 }
 
 /// A [`ParseErrorKind`] at a line (1-based, counted from the start of the file).
@@ -91,4 +95,15 @@ pub enum DumpError {
     NoFrames { dir: PathBuf },
     #[error("frame {index} asked of a series of {len} frames")]
     NoSuchFrame { index: usize, len: usize },
+}
+
+impl DumpError {
+    /// Whether a file taken to hold one frame held a second
+    /// ([`ReadOptions::trust_names`](super::ReadOptions::trust_names)).
+    pub fn is_second_frame(&self) -> bool {
+        matches!(
+            self,
+            DumpError::Parse { source, .. } if matches!(source.kind, ParseErrorKind::SecondFrame { .. })
+        )
+    }
 }

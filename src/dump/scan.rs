@@ -20,6 +20,9 @@ pub struct FrameIndex {
     /// Line number (1-based) of its first header line.
     pub line: u64,
     pub natoms: u64,
+    /// Found by [`scan_first`]: taken to be its file's only frame, to the end of the file
+    /// (the reader checks that no second frame follows).
+    pub whole_file: bool,
 }
 
 /// The frames found in one stream.
@@ -83,12 +86,39 @@ pub fn scan(mut reader: impl BufRead) -> Result<StreamScan, ScanError> {
             len,
             line,
             natoms: header.natoms,
+            whole_file: false,
         });
         offset += len;
         line = rows_line + header.natoms;
     }
     out.bytes = offset + head.len() as u64;
     Ok(out)
+}
+
+/// The first frame's header of a stream of `len` bytes, that frame taken to run to the end
+/// of the stream (for a file named by its timestep, which LAMMPS writes one frame to: the
+/// rows are then not counted here, saving a pass over the file; the reader checks).
+pub fn scan_first(mut reader: impl BufRead, len: u64) -> Result<StreamScan, ScanError> {
+    let mut head = Vec::new();
+    let header = match read_header(&mut reader, &mut head, 1, None) {
+        Ok(Some(h)) => h,
+        Ok(None) => return Ok(StreamScan::default()),
+        Err(e) => return truncation(StreamScan::default(), e, None, head.len() as u64),
+    };
+    Layout::new(&header.columns, &Wanted::default())
+        .map_err(|k| ParseError::new(header.lines, k))?;
+    Ok(StreamScan {
+        frames: vec![FrameIndex {
+            timestep: header.timestep,
+            offset: 0,
+            len,
+            line: 1,
+            natoms: header.natoms,
+            whole_file: true,
+        }],
+        truncated: None,
+        bytes: len,
+    })
 }
 
 /// Ends a scan at a truncation (kept in the result) or another error (returned).

@@ -17,7 +17,7 @@ use super::error::{DumpError, ParseError};
 use super::family::{Content, classify, family_name, glob_match};
 use super::frame::Frame;
 use super::rows::Assembler;
-use super::scan::{FrameIndex, StreamScan, scan};
+use super::scan::{FrameIndex, StreamScan, scan, scan_first};
 use flate2::read::MultiGzDecoder;
 use rayon::prelude::*;
 use std::cell::RefCell;
@@ -35,6 +35,14 @@ pub struct ReadOptions {
     pub allow_partial: bool,
     /// The columns converted (all by default).
     pub wanted: Wanted,
+    /// Take a plain file named by its first frame's timestep, in a family of such files, to
+    /// hold only that frame (as LAMMPS writes a dump whose name holds `*`), and scan only its
+    /// header instead of counting its rows: one pass over the data less. Files of the last
+    /// timestep (a simulation may still be writing them) are scanned in full. When such a
+    /// file holds a second frame after all, reading it fails with
+    /// [`ParseErrorKind::SecondFrame`](super::ParseErrorKind::SecondFrame); open again
+    /// without this option.
+    pub trust_names: bool,
 }
 
 /// One piece of a frame: a frame of one file.
@@ -83,10 +91,7 @@ impl DumpSeries {
         let names = list_files(dir)?;
         let (chosen, skipped) = choose(dir, &names, glob)?;
         let paths: Vec<PathBuf> = chosen.iter().map(|n| dir.join(n)).collect();
-        let scans = paths
-            .par_iter()
-            .map(|p| scan_file(p))
-            .collect::<Result<Vec<_>, _>>()?;
+        let scans = scan_files(&paths, opts.trust_names)?;
         let mut warnings = Vec::new();
         let mut dropped = Vec::new();
         for (path, (_, s)) in paths.iter().zip(&scans) {
@@ -189,8 +194,12 @@ impl DumpSeries {
                     mapped = map_piece(&src.path, &p.index).map_err(io_err)?;
                     &mapped
                 };
-                asm.add_piece(bytes, p.index.line)
+                let used = asm
+                    .add_piece(bytes, p.index.line)
                     .map_err(|e| parse_error(&src.path, e))?;
+                if p.index.whole_file && used < bytes.len() {
+                    return Err(second_frame(&src.path, &p.index, &bytes[..used]));
+                }
             }
             if let Some((a, b)) = asm.first_duplicate() {
                 return Err(self.duplicate(&asm, pieces, *step, a, b));
@@ -253,6 +262,15 @@ impl DumpSeries {
             None => Ok((0, gz_reader(File::open(&src.path)?))),
         }
     }
+}
+
+/// The error for a file taken to hold one frame, whose first frame is `first`.
+fn second_frame(path: &Path, at: &FrameIndex, first: &[u8]) -> DumpError {
+    let line = at.line + memchr::memchr_iter(b'\n', first).count() as u64;
+    let kind = super::error::ParseErrorKind::SecondFrame {
+        timestep: at.timestep,
+    };
+    parse_error(path, ParseError { line, kind })
 }
 
 fn parse_error(path: &Path, source: ParseError) -> DumpError {
@@ -506,17 +524,67 @@ impl Read for MappedReader {
     }
 }
 
-/// Scans one file; (gzip, frames).
-fn scan_file(path: &Path) -> Result<(bool, StreamScan), DumpError> {
+/// Scans the files (in parallel); with `trust_names`, files named by their timestep only
+/// to their first header (see [`ReadOptions::trust_names`]).
+fn scan_files(paths: &[PathBuf], trust_names: bool) -> Result<Vec<(bool, StreamScan)>, DumpError> {
+    let mut scans = paths
+        .par_iter()
+        .map(|p| scan_file(p, trust_names))
+        .collect::<Result<Vec<_>, _>>()?;
+    let first = |s: &StreamScan| {
+        s.frames
+            .first()
+            .filter(|f| f.whole_file)
+            .map(|f| f.timestep)
+    };
+    let steps: std::collections::BTreeSet<u64> = scans.iter().filter_map(|s| first(&s.1)).collect();
+    let last = scans
+        .iter()
+        .filter_map(|s| s.1.frames.first())
+        .map(|f| f.timestep)
+        .max();
+    for (path, s) in paths.iter().zip(&mut scans) {
+        // Per-rank files (`%`) share one first timestep: one distinct step is no evidence.
+        if first(&s.1).is_some_and(|t| steps.len() < 2 || Some(t) == last) {
+            *s = scan_file(path, false)?;
+        }
+    }
+    Ok(scans)
+}
+
+/// Whether a digit run of the file's name is `timestep`.
+fn named_for(path: &Path, timestep: u64) -> bool {
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    name.split(|c: char| !c.is_ascii_digit())
+        .any(|run| run.parse::<u64>() == Ok(timestep))
+}
+
+/// Scans one file; (gzip, frames). With `first_only`, a plain file named by its first
+/// timestep is scanned to that header only.
+fn scan_file(path: &Path, first_only: bool) -> Result<(bool, StreamScan), DumpError> {
     let io_err = |source| DumpError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let (gzip, reader) = open_text(path).map_err(io_err)?;
-    let mut s = scan(reader).map_err(|e| match e {
+    let scan_err = |e| match e {
         super::scan::ScanError::Parse(p) => parse_error(path, p),
         super::scan::ScanError::Io(e) => io_err(e),
-    })?;
+    };
+    let (gzip, reader) = open_text(path).map_err(io_err)?;
+    if first_only && !gzip {
+        let len = std::fs::metadata(path).map_err(io_err)?.len();
+        let s = scan_first(reader, len).map_err(scan_err)?;
+        if s.frames
+            .first()
+            .is_some_and(|f| named_for(path, f.timestep))
+        {
+            return Ok((false, s));
+        }
+        return scan_file(path, false);
+    }
+    let mut s = scan(reader).map_err(scan_err)?;
     if s.frames.is_empty() && s.truncated.is_none() {
         let kind = super::error::ParseErrorKind::TruncatedHeader;
         s.truncated = Some((ParseError { line: 1, kind }, None));

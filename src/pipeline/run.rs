@@ -4,7 +4,7 @@ use super::collect::{CollectSettings, Collected, collect};
 use super::post::{Choices, PostInput, SurfaceSource, forces_json, solve_windows, write_outputs};
 use super::velocity_csv;
 use crate::atomic_write::write_atomic;
-use crate::dump::{DumpSeries, ReadOptions};
+use crate::dump::{DumpError, DumpSeries, ReadOptions};
 use crate::grid::Window;
 use crate::kinematics::samples::{PloughState, SampleSettings};
 use crate::kinetics::force::DemForce;
@@ -113,15 +113,23 @@ impl fmt::Display for Report {
 /// Runs the pipeline on a dump directory.
 pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let started = Instant::now();
-    let series = DumpSeries::open(
-        &plan.dir,
-        plan.glob.as_deref(),
-        ReadOptions {
+    let open = |trust_names| {
+        let opts = ReadOptions {
             allow_partial: plan.allow_partial,
             wanted: SampleSettings::from_scene(&plan.scene, plan.collect.source).wanted(),
-        },
-    )?;
-    let collected = collect(&series, &plan.scene, &plan.collect)?;
+            trust_names,
+        };
+        DumpSeries::open(&plan.dir, plan.glob.as_deref(), opts)
+    };
+    let mut series = open(true)?;
+    let collected = match collect(&series, &plan.scene, &plan.collect) {
+        // A file named by a timestep held more frames: scan every file in full.
+        Err(e) if e.downcast_ref().is_some_and(DumpError::is_second_frame) => {
+            series = open(false)?;
+            collect(&series, &plan.scene, &plan.collect)?
+        }
+        c => c?,
+    };
     let collect_seconds = started.elapsed().as_secs_f64();
     let mut warnings = series.warnings().to_vec();
     warnings.extend(collected.warnings.iter().cloned());
