@@ -5,12 +5,14 @@
 //! (per-processor files). [`DumpSeries::read`] then parses any frame on demand, from `&self`,
 //! so frames may be read in parallel; memory stays bounded by one frame per reading thread.
 //!
-//! Plain files are mapped into memory a frame at a time. gzip files (found by their magic bytes, any
-//! name) cannot seek: a frame is reached by decompressing from the start of its file, except
-//! that a reader left after a frame is kept (a few per file) and reused for a later one, so
-//! reading a multi-frame `.gz` file in order decompresses it once; out of order, frame k costs
-//! k frames of decompression. With one frame per `.gz` file (the usual case) each file is
-//! decompressed twice: once by the scan, once by the read.
+//! Plain files are scanned through a sliding memory map and read by seeking to the frame;
+//! with [`ReadOptions::trust_names`] a file named by its timestep is scanned to its header
+//! only. gzip files (found by their magic bytes, any name) cannot seek: a frame is reached
+//! by decompressing from the start of its file, except that a reader left after a frame is
+//! kept (a few per file) and reused for a later one, so reading a multi-frame `.gz` file in
+//! order decompresses it once; out of order, frame k costs k frames of decompression. With
+//! one frame per `.gz` file (the usual case) each file is decompressed twice: once by the
+//! scan, once by the read.
 
 use super::columns::Wanted;
 use super::error::{DumpError, ParseError};
@@ -186,14 +188,8 @@ impl DumpSeries {
                     path: src.path.clone(),
                     source,
                 };
-                let mapped;
-                let bytes: &[u8] = if src.gzip {
-                    self.load(src, &p.index, &mut text).map_err(io_err)?;
-                    &text
-                } else {
-                    mapped = map_piece(&src.path, &p.index).map_err(io_err)?;
-                    &mapped
-                };
+                self.load(src, &p.index, &mut text).map_err(io_err)?;
+                let bytes: &[u8] = &text;
                 let used = asm
                     .add_piece(bytes, p.index.line)
                     .map_err(|e| parse_error(&src.path, e))?;
@@ -235,8 +231,13 @@ impl DumpSeries {
         }
     }
 
-    /// Decompresses the text of one piece of a gzip file into `text`.
+    /// Loads the text of one piece into `text`.
     fn load(&self, src: &Source, at: &FrameIndex, text: &mut Vec<u8>) -> io::Result<()> {
+        if !src.gzip {
+            let mut f = File::open(&src.path)?;
+            f.seek(SeekFrom::Start(at.offset))?;
+            return read_len(f, at.len, text);
+        }
         let mut cursor = self.cursor(src, at.offset)?;
         skip_bytes(&mut cursor.1, at.offset - cursor.0)?;
         read_len(&mut cursor.1, at.len, text)?;
@@ -282,30 +283,6 @@ fn parse_error(path: &Path, source: ParseError) -> DumpError {
 
 fn gz_reader(f: File) -> GzReader {
     BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f))
-}
-
-/// The text of one piece of a plain file, mapped into memory: the parser reads the page
-/// cache directly, with no copy (reading a frame into a buffer first cost as much as
-/// parsing a third of it). The file must still hold the piece; a file cut shorter by
-/// another process while it is mapped would end the run with SIGBUS, as for any reader of
-/// mapped files, so the length is checked at mapping time.
-fn map_piece(path: &Path, at: &FrameIndex) -> io::Result<memmap2::Mmap> {
-    let f = File::open(path)?;
-    if f.metadata()?.len() < at.offset + at.len {
-        return Err(io::Error::new(
-            io::ErrorKind::UnexpectedEof,
-            "the file is shorter than when it was scanned",
-        ));
-    }
-    // SAFETY: the map is read-only and private to this read; its length was checked
-    // against the file above (see the doc comment for files truncated meanwhile).
-    unsafe {
-        memmap2::MmapOptions::new()
-            .offset(at.offset)
-            .len(at.len as usize)
-            .populate()
-            .map(&f)
-    }
 }
 
 /// Reads exactly `n` bytes into `text` (emptied first), without zeroing its buffer first.
@@ -496,7 +473,8 @@ impl BufRead for MappedReader {
         if self.map.is_none() && self.start < self.len {
             let n = self.window.min((self.len - self.start) as usize);
             // SAFETY: read-only and private to this reader, within the length the file had
-            // when opened (see [`map_piece`] on files truncated meanwhile).
+            // when opened. A file cut shorter by another process while it is mapped would
+            // end the run with SIGBUS, as for any reader of mapped files.
             let map = unsafe {
                 memmap2::MmapOptions::new()
                     .offset(self.start)
