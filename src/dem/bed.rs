@@ -307,11 +307,12 @@ pub fn settle(scene: &Scene, mut tick: impl FnMut(u64)) -> Result<(Bed, StageSta
     let steps = (scene.dem.settle_time / scene.dt).round() as u64;
     let t0 = Instant::now();
     let mut sys = System::new(config(scene), &pour(scene))?;
-    for s in 0..steps {
-        sys.step()?;
-        if s % 1000 == 999 {
-            tick(s + 1);
-        }
+    let mut done = 0;
+    while done < steps {
+        let chunk = 1000.min(steps - done);
+        sys.run(chunk)?;
+        done += chunk;
+        tick(done);
     }
     tick(steps);
     let stats = StageStats {

@@ -240,21 +240,19 @@ fn sample(
     let every = scene.dem.dump_every;
     let n0 = sys.step_count();
     let bar = super::run::bar(opts, steps, "sampling");
-    let frames = output::overlapped_writes(dumpdir, |submit| {
-        let mut frames = 0;
-        loop {
-            let n = sys.step_count() - n0;
-            if n.is_multiple_of(every) {
-                submit(output::frame(sys, n, scene.dem.bed_length))?;
-                frames += 1;
-                bar.set_position(n);
-            }
-            if n >= steps {
-                return Ok(frames);
-            }
-            sys.step()?;
+    let mut frames = 0;
+    loop {
+        let n = sys.step_count() - n0;
+        if n.is_multiple_of(every) {
+            output::write_dump(dumpdir, &output::frame(sys, n, scene.dem.bed_length))?;
+            frames += 1;
+            bar.set_position(n);
         }
-    })?;
+        if n >= steps {
+            break;
+        }
+        sys.run(((n / every + 1) * every).min(steps) - n)?;
+    }
     bar.finish_and_clear();
     Ok(frames)
 }

@@ -33,6 +33,7 @@ pub mod output;
 pub mod plough;
 pub mod run;
 pub mod system;
+pub mod team;
 
 pub use demo::demo_scene;
 pub use incline::{InclineReport, incline_scene, run_incline};

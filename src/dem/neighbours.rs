@@ -13,11 +13,9 @@
 
 use super::system::nearest;
 
-use rayon::prelude::*;
-
 /// A half neighbour list in compressed rows: body i's neighbours k > i are
-/// `nbr[start[i]..start[i + 1]]`, with their constants `pair[...]` and per-step state
-/// `state[...]` (the tangential history ξ, kept across builds, and the pair's force).
+/// `nbr[start[i]..start[i + 1]]`, with their constants `pair[...]`; the per-step state of
+/// entry e (see [`PairState`]) is kept beside the list by its user, entry for entry.
 /// The transpose: the entries naming body k are `t_entry[t_start[k]..t_start[k + 1]]`
 /// (ascending), owned by the bodies `t_owner[...]`.
 #[derive(Debug, Clone, Default)]
@@ -29,8 +27,6 @@ pub struct NeighbourList {
     pub t_owner: Vec<u32>,
     /// Per entry: the partner, r_i + r_j and √m_eff, fixed while the pair is listed.
     pub pair: Vec<PairConst>,
-    /// Per entry: tangential history and the force of the last pass.
-    pub state: Vec<PairState>,
     /// Positions at build time (the rebuild criterion is a displacement of skin / 2).
     pub reference: Vec<[f64; 2]>,
 }
@@ -59,20 +55,17 @@ pub struct PairConst {
 }
 
 /// The rows of a run of consecutive bodies, found from the cell list, with their carried
-/// histories.
-#[derive(Default)]
-struct Rows {
+/// histories (one buffer per member of a build, reused across builds).
+#[derive(Debug, Clone, Default)]
+pub struct Rows {
     len: Vec<usize>,
     nbr: Vec<u32>,
     pair: Vec<PairConst>,
     xi: Vec<f64>,
 }
 
-/// Bodies per parallel task of a build.
-const BUILD_CHUNK: usize = 256;
-
 /// A uniform grid of cells over the bodies' bounding box, items sorted by cell (stable).
-struct Cells {
+pub struct Cells {
     lo: [f64; 2],
     side: [f64; 2],
     dims: [usize; 2],
@@ -83,7 +76,13 @@ struct Cells {
 }
 
 impl Cells {
-    fn new(pos: &[[f64; 2]], side: f64, period: Option<f64>) -> Cells {
+    /// The cells of side at least 2 r_max + skin over `input`'s bodies.
+    pub fn new(input: &BuildInput) -> Cells {
+        let r_max = input.radius.iter().cloned().fold(0.0, f64::max);
+        Cells::with_side(input.pos, 2.0 * r_max + input.skin, input.period)
+    }
+
+    fn with_side(pos: &[[f64; 2]], side: f64, period: Option<f64>) -> Cells {
         let mut lo = [f64::INFINITY; 2];
         let mut hi = [f64::NEG_INFINITY; 2];
         for p in pos {
@@ -167,50 +166,58 @@ pub struct BuildInput<'a> {
 }
 
 impl NeighbourList {
-    /// Builds the list, carrying histories over from `old` (same body indices).
-    pub fn build(input: &BuildInput, old: &NeighbourList) -> NeighbourList {
+    /// The rows of bodies `range` into `rows` (cleared first), carrying histories over from
+    /// this list and its entries' `state` (same body indices).
+    pub fn rows(
+        &self,
+        state: &[PairState],
+        range: std::ops::Range<usize>,
+        input: &BuildInput,
+        cells: &Cells,
+        rows: &mut Rows,
+    ) {
+        rows.len.clear();
+        rows.nbr.clear();
+        rows.pair.clear();
+        rows.xi.clear();
+        for i in range {
+            self.row(state, i, input, cells, rows);
+        }
+    }
+
+    /// The list of `parts` (the rows of consecutive ranges of bodies covering them all, in
+    /// order), with `state` refilled entry for entry (histories carried, forces zeroed).
+    pub fn assemble(
+        parts: &[Rows],
+        input: &BuildInput,
+        state: &mut Vec<PairState>,
+    ) -> NeighbourList {
         let n = input.pos.len();
-        let r_max = input.radius.iter().cloned().fold(0.0, f64::max);
-        let cells = Cells::new(input.pos, 2.0 * r_max + input.skin, input.period);
-        let parts: Vec<Rows> = (0..n.div_ceil(BUILD_CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n);
-                let mut rows = Rows::default();
-                rows.nbr.reserve(range.len() * 8);
-                rows.pair.reserve(range.len() * 8);
-                for i in range {
-                    Self::row(i, input, &cells, old, &mut rows);
-                }
-                rows
-            })
-            .collect();
         let total: usize = parts.iter().map(|r| r.nbr.len()).sum();
         let mut list = NeighbourList {
             start: Vec::with_capacity(n + 1),
             nbr: Vec::with_capacity(total),
             pair: Vec::with_capacity(total),
-            state: Vec::with_capacity(total),
             reference: input.pos.to_vec(),
             ..NeighbourList::default()
         };
+        state.clear();
         list.start.push(0);
         for rows in parts {
-            for len in rows.len {
+            for len in &rows.len {
                 list.start
                     .push(list.start.last().copied().unwrap_or(0) + len);
             }
             list.nbr.extend_from_slice(&rows.nbr);
             list.pair.extend_from_slice(&rows.pair);
             if input.history {
-                list.state.extend(rows.xi.iter().map(|&xi| PairState {
+                state.extend(rows.xi.iter().map(|&xi| PairState {
                     xi,
                     ..Default::default()
                 }));
-            } else {
-                list.state.resize(list.pair.len(), PairState::default());
             }
         }
+        state.resize(total, PairState::default());
         list.transpose(n);
         list
     }
@@ -241,7 +248,14 @@ impl NeighbourList {
         self.t_owner = t_owner;
     }
 
-    fn row(i: usize, input: &BuildInput, cells: &Cells, old: &NeighbourList, rows: &mut Rows) {
+    fn row(
+        &self,
+        state: &[PairState],
+        i: usize,
+        input: &BuildInput,
+        cells: &Cells,
+        rows: &mut Rows,
+    ) {
         let p = input.pos[i];
         let c = cells.coord(&p);
         let first = rows.nbr.len();
@@ -259,7 +273,7 @@ impl NeighbourList {
         }
         if input.history {
             for e in first..rows.nbr.len() {
-                let h = old.history(i, rows.nbr[e]);
+                let h = self.history(state, i, rows.nbr[e]);
                 rows.xi.push(h);
             }
         }
@@ -286,7 +300,7 @@ impl NeighbourList {
     }
 
     /// The tangential history of the pair (i, k), 0 when the pair was not listed.
-    fn history(&self, i: usize, k: u32) -> f64 {
+    fn history(&self, state: &[PairState], i: usize, k: u32) -> f64 {
         if i + 1 >= self.start.len() {
             return 0.0;
         }
@@ -294,7 +308,7 @@ impl NeighbourList {
         self.nbr[range.clone()]
             .iter()
             .position(|&j| j == k)
-            .map_or(0.0, |p| self.state[range.start + p].xi)
+            .map_or(0.0, |p| state[range.start + p].xi)
     }
 
     /// Number of bodies listed.
@@ -334,7 +348,10 @@ mod tests {
             history: false,
             period,
         };
-        let list = NeighbourList::build(&input, &NeighbourList::default());
+        let mut rows = Rows::default();
+        let none = NeighbourList::default();
+        none.rows(&[], 0..n, &input, &Cells::new(&input), &mut rows);
+        let list = NeighbourList::assemble(&[rows], &input, &mut Vec::new());
         let mut across = 0;
         for i in 0..n {
             let mut want: Vec<u32> = (i + 1..n)

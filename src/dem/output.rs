@@ -113,49 +113,6 @@ pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
     Ok(path)
 }
 
-/// Frames handed to other worker threads and not yet written, beyond which frames are written
-/// at once (bounds the memory held by pending frames).
-const MAX_PENDING: usize = 4;
-
-/// Runs `body` with a `submit` that writes dump frames on the worker pool, so that with two
-/// or more threads the formatting overlaps the next steps (with one thread, frames beyond
-/// [`MAX_PENDING`] are written at once: the work is the same). Waits for every write; the
-/// first write error, else `body`'s result. The files do not depend on the thread count.
-pub fn overlapped_writes<R: Send>(
-    dir: &Path,
-    body: impl FnOnce(&mut dyn FnMut(Frame) -> Result<(), DemError>) -> Result<R, DemError> + Send,
-) -> Result<R, DemError> {
-    use std::sync::Mutex;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let error: Mutex<Option<DemError>> = Mutex::new(None);
-    let pending = AtomicUsize::new(0);
-    let threads = rayon::current_num_threads();
-    let result = rayon::scope(|s| {
-        let (error, pending) = (&error, &pending);
-        let mut submit = |frame: Frame| -> Result<(), DemError> {
-            if threads == 1 || pending.load(Ordering::Acquire) >= MAX_PENDING {
-                return write_dump(dir, &frame).map(|_| ());
-            }
-            pending.fetch_add(1, Ordering::AcqRel);
-            s.spawn(move |_| {
-                if let Err(e) = write_dump(dir, &frame) {
-                    error
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .get_or_insert(e);
-                }
-                pending.fetch_sub(1, Ordering::AcqRel);
-            });
-            Ok(())
-        };
-        body(&mut submit)
-    });
-    match error.into_inner().unwrap_or_else(|p| p.into_inner()) {
-        Some(e) => Err(e),
-        None => result,
-    }
-}
-
 /// The plough's force history, `step time fx fy` per output step.
 #[derive(Debug, Default)]
 pub struct ForceLog {

@@ -209,22 +209,20 @@ fn plough_stage(
     let every = scene.dem.dump_every;
     let bar = bar(opts, steps, "ploughing");
     let mut log = ForceLog::new();
-    let frames = output::overlapped_writes(dumpdir, |submit| {
-        let mut frames = 0;
-        loop {
-            let n = sys.step_count();
-            if n.is_multiple_of(every) {
-                submit(output::frame(sys, n, scene.dem.bed_length))?;
-                log.push(n, sys.time(), sys.driven_force())?;
-                frames += 1;
-                bar.set_position(n);
-            }
-            if n >= steps {
-                return Ok(frames);
-            }
-            sys.step()?;
+    let mut frames = 0;
+    loop {
+        let n = sys.step_count();
+        if n.is_multiple_of(every) {
+            output::write_dump(dumpdir, &output::frame(sys, n, scene.dem.bed_length))?;
+            log.push(n, sys.time(), sys.driven_force())?;
+            frames += 1;
+            bar.set_position(n);
         }
-    })?;
+        if n >= steps {
+            break;
+        }
+        sys.run(((n / every + 1) * every).min(steps) - n)?;
+    }
     bar.finish_and_clear();
     log.write(dumpdir)?;
     Ok(frames)

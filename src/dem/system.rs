@@ -25,8 +25,10 @@
 
 use super::DemError;
 use super::law::{ContactLaw, Kinematics, contact};
-use super::neighbours::{BuildInput, NeighbourList, PairConst, PairState};
-use rayon::prelude::*;
+use super::neighbours::{BuildInput, Cells, NeighbourList, PairState, Rows};
+use super::team::{self, LeaderCell, Member, Raw};
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A half-plane wall: bodies live on the side `normal` points to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,6 +138,12 @@ pub struct System {
     nxt: Vec<Dyn>,
     load: Vec<Load>,
     list: NeighbourList,
+    /// Per list entry: tangential history and the pair's force of the last pass.
+    state: Vec<PairState>,
+    /// Per team member: the rows it found at the last list build.
+    rows: Vec<Rows>,
+    /// Positions at the last list build.
+    pos: Vec<[f64; 2]>,
     /// Per body: its own pairs', walls' and weight's forces (phase A of a pass).
     partial: Vec<Partial>,
     /// Per body: whether it takes part in the step (sleeping only).
@@ -196,35 +204,30 @@ impl System {
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
+            state: Vec::new(),
+            rows: Vec::new(),
+            pos: Vec::with_capacity(n),
             near_walls: vec![0; n],
             partial: vec![Partial::default(); n],
-            awake: Vec::new(),
+            awake: vec![true; n],
             step: 0,
             rebuild: true,
             rebuilds: 0,
         };
-        sys.build_list()?;
-        sys.pass(0.5);
+        sys.passes(0, 1)?;
         Ok(sys)
     }
 
-    /// Advances by one step.
+    /// Advances by one step (a [`System::run`] of one step: prefer `run` for many).
     pub fn step(&mut self) -> Result<(), DemError> {
-        std::mem::swap(&mut self.cur, &mut self.nxt);
-        self.step += 1;
-        if self.rebuild {
-            self.build_list()?;
-        }
-        self.pass(1.0);
-        Ok(())
+        self.run(1)
     }
 
-    /// Advances by `steps` steps.
+    /// Advances by `steps` steps on a team of threads spawned once for the call (see
+    /// `team.rs`; with one thread in the caller's pool, or a small system, on the caller
+    /// alone).
     pub fn run(&mut self, steps: u64) -> Result<(), DemError> {
-        for _ in 0..steps {
-            self.step()?;
-        }
-        Ok(())
+        self.passes(1, steps)
     }
 
     pub fn config(&self) -> &Config {
@@ -354,7 +357,7 @@ impl System {
                 if d < rs {
                     e.elastic += 0.5 * law.kn * (rs - d).powi(2);
                     if law.has_friction() {
-                        e.elastic += 0.5 * law.kt * self.list.state[e_idx].xi.powi(2);
+                        e.elastic += 0.5 * law.kt * self.state[e_idx].xi.powi(2);
                     }
                 }
             }
@@ -362,180 +365,366 @@ impl System {
         e
     }
 
-    fn build_list(&mut self) -> Result<(), DemError> {
+    /// Bodies per team member: `rayon::current_num_threads()` members (the caller's pool),
+    /// fewer when a member would get under [`MIN_BODIES_PER_MEMBER`] bodies.
+    fn team_size(&self) -> usize {
+        rayon::current_num_threads()
+            .min(self.len() / MIN_BODIES_PER_MEMBER)
+            .max(1)
+    }
+
+    /// Passes `first..first + count` on one team (pass 0: the setup pass with a half kick,
+    /// forces of the initial state; pass k ≥ 1: step n₀ + k), pass k reading buffer k mod 2
+    /// (`cur` being buffer 0 at the call) and writing the other.
+    fn passes(&mut self, first: u64, count: u64) -> Result<(), DemError> {
+        let friction = self.cfg.law.has_friction();
+        let rotation = self.cfg.rotation;
+        let sleep = self.cfg.sleep.is_some();
+        match (friction, rotation, sleep) {
+            (false, false, false) => self.passes_with::<false, false, false>(first, count),
+            (false, false, true) => self.passes_with::<false, false, true>(first, count),
+            (false, true, false) => self.passes_with::<false, true, false>(first, count),
+            (false, true, true) => self.passes_with::<false, true, true>(first, count),
+            (true, false, false) => self.passes_with::<true, false, false>(first, count),
+            (true, false, true) => self.passes_with::<true, false, true>(first, count),
+            (true, true, false) => self.passes_with::<true, true, false>(first, count),
+            (true, true, true) => self.passes_with::<true, true, true>(first, count),
+        }
+    }
+
+    /// [`System::passes`] for one combination of friction, rotation and sleeping: the team
+    /// runs, then the leader's outcome (the last pass reached, the rebuild flag, the builds
+    /// done, a build's error) is taken back into the system.
+    fn passes_with<const F: bool, const R: bool, const S: bool>(
+        &mut self,
+        first: u64,
+        count: u64,
+    ) -> Result<(), DemError> {
+        if count == 0 {
+            return Ok(());
+        }
+        let size = self.team_size();
+        self.rows.resize_with(size, Rows::default);
+        let ranges = member_ranges(&self.list, self.cur.len(), size);
+        let state = &mut self.state;
+        let state_raw = Raw::of(state);
+        let mut built = Built {
+            list: &mut self.list,
+            state,
+            state_raw,
+            pos: &mut self.pos,
+            cells: None,
+            ranges,
+            rebuilds: 0,
+            error: None,
+        };
+        let shared = Shared {
+            cfg: &self.cfg,
+            props: &self.props,
+            bufs: [Raw::of(&mut self.cur), Raw::of(&mut self.nxt)],
+            load: Raw::of(&mut self.load),
+            partial: Raw::of(&mut self.partial),
+            awake: Raw::of(&mut self.awake),
+            near_walls: Raw::of(&mut self.near_walls),
+            wall_xi: Raw::of(&mut self.wall_xi),
+            rows: Raw::of(&mut self.rows),
+            slots: (0..size).map(|_| Slot::default()).collect(),
+            failed: AtomicBool::new(false),
+            built: LeaderCell::new(&mut built),
+        };
+        let (step0, rebuild) = (self.step, self.rebuild);
+        let (last, rebuild) = team::run(size, |m| {
+            shared.member::<F, R, S>(m, first..first + count, rebuild, step0)
+        });
+        drop(shared);
+        let (error, rebuilds) = (built.error.take(), built.rebuilds);
+        self.rebuilds += rebuilds;
+        self.rebuild = rebuild;
+        self.step = step0 + last;
+        if last % 2 == 1 {
+            std::mem::swap(&mut self.cur, &mut self.nxt);
+        }
+        error.map_or(Ok(()), Err)
+    }
+}
+
+/// Bodies per team member below which a phase (~50 ns a body) would be as short as the
+/// barriers around it.
+const MIN_BODIES_PER_MEMBER: usize = 64;
+
+/// The members' ranges of bodies, of about equal work: a body weighs 4, each entry of the
+/// list 1 in its owner's row and 1 in its partner's transposed row (by count before the first
+/// build).
+fn member_ranges(list: &NeighbourList, n: usize, size: usize) -> Vec<Range<usize>> {
+    let built = list.len() == n;
+    let weight = |b: usize| {
+        if built {
+            4 * b + list.start[b] + list.t_start[b]
+        } else {
+            b
+        }
+    };
+    (0..size).map(|k| team::split(n, size, k, weight)).collect()
+}
+
+/// A pass's largest squared displacement of one member's bodies, on a cache line of its own.
+#[derive(Debug, Default)]
+#[repr(align(128))]
+struct Slot(AtomicU64);
+
+/// What a list build replaces: written by the leader alone (see [`LeaderCell`]).
+struct Built<'a> {
+    list: &'a mut NeighbourList,
+    state: &'a mut Vec<PairState>,
+    /// `state`'s elements, written in disjoint rows by the force phase.
+    state_raw: Raw<PairState>,
+    /// Positions at the build (the list's input).
+    pos: &'a mut Vec<[f64; 2]>,
+    cells: Option<Cells>,
+    /// Per member, its bodies.
+    ranges: Vec<Range<usize>>,
+    rebuilds: u64,
+    error: Option<DemError>,
+}
+
+/// What the members of a team share during [`System::run`]: the read-only parts of the
+/// system, and [`Raw`] views of the per-body arrays, which each member writes in its own
+/// range of bodies between barriers and reads whole only in phases where nobody writes them.
+struct Shared<'a> {
+    cfg: &'a Config,
+    props: &'a Props,
+    /// The two buffers of [`Dyn`]: pass k reads `bufs[k % 2]` and writes the other.
+    bufs: [Raw<Dyn>; 2],
+    load: Raw<Load>,
+    partial: Raw<Partial>,
+    awake: Raw<bool>,
+    near_walls: Raw<u64>,
+    wall_xi: Raw<f64>,
+    /// One buffer of rows per member, for list builds.
+    rows: Raw<Rows>,
+    slots: Vec<Slot>,
+    /// A build found the positions unusable (the error is in `built`).
+    failed: AtomicBool,
+    built: LeaderCell<Built<'a>>,
+}
+
+impl Shared<'_> {
+    /// Member `m`'s part of passes `passes`; every member takes the same branches (the rebuild
+    /// flag comes from all members' slots after a barrier). Returns the last pass reached
+    /// (the one that failed, if a build did) and the rebuild flag after it.
+    fn member<const F: bool, const R: bool, const S: bool>(
+        &self,
+        m: Member,
+        passes: Range<u64>,
+        mut rebuild: bool,
+        step0: u64,
+    ) -> (u64, bool) {
+        let half_skin2 = (0.5 * self.cfg.skin).powi(2);
+        let mut last = passes.start;
+        for k in passes {
+            last = k;
+            let (cur, nxt) = (self.bufs[(k % 2) as usize], self.bufs[(k % 2 ^ 1) as usize]);
+            if rebuild && !self.build(m, cur, step0 + k) {
+                return (k, true);
+            }
+            let kick = if k == 0 { 0.5 } else { 1.0 };
+            // SAFETY: `built` changes only inside `build`, between barriers.
+            let range = unsafe { self.built.get() }.ranges[m.rank].clone();
+            if S {
+                self.mark_awake(range.clone(), cur);
+                m.barrier.wait();
+            }
+            self.forces::<F, R, S>(range.clone(), cur, kick);
+            m.barrier.wait();
+            let d2 = self.integrate::<R, S>(range, cur, nxt, kick);
+            self.slots[m.rank].0.store(d2.to_bits(), Ordering::Relaxed);
+            m.barrier.wait();
+            let max = self.slots.iter().map(|s| s.0.load(Ordering::Relaxed));
+            rebuild = max.map(f64::from_bits).fold(0.0, f64::max) > half_skin2;
+        }
+        (last, rebuild)
+    }
+
+    /// A list build by the whole team: the leader wraps and checks the positions and sorts
+    /// them into cells, each member finds its bodies' rows and walls, the leader assembles
+    /// the list. False for every member when the positions are unusable.
+    fn build(&self, m: Member, cur: Raw<Dyn>, step: u64) -> bool {
+        if m.is_leader() {
+            // SAFETY: the others wait at the barrier below, holding no reference.
+            let b = unsafe { self.built.get_mut() };
+            if let Err(e) = self.prepare(b, cur, step) {
+                b.error = Some(e);
+                self.failed.store(true, Ordering::Relaxed);
+            }
+        }
+        m.barrier.wait();
+        if self.failed.load(Ordering::Relaxed) {
+            return false;
+        }
+        self.rows_of_member(m.rank);
+        m.barrier.wait();
+        if m.is_leader() {
+            // SAFETY: as above.
+            self.assemble(unsafe { self.built.get_mut() });
+        }
+        m.barrier.wait();
+        true
+    }
+
+    /// Wraps x into [0, L) when periodic, takes the positions and checks them, sorts them
+    /// into cells.
+    fn prepare(&self, b: &mut Built, cur: Raw<Dyn>, step: u64) -> Result<(), DemError> {
+        // SAFETY: the leader alone runs, the others wait at a barrier.
+        let cur = unsafe { cur.part(0..cur.len()) };
         if let Some(l) = self.cfg.period {
-            for d in &mut self.cur {
+            for d in cur.iter_mut() {
                 d.x[0] = d.x[0].rem_euclid(l);
             }
         }
-        let pos: Vec<[f64; 2]> = self.cur.iter().map(|d| d.x).collect();
-        self.check_bounds(&pos)?;
-        let input = BuildInput {
-            pos: &pos,
+        b.pos.clear();
+        b.pos.extend(cur.iter().map(|d| d.x));
+        check_bounds(b.pos, self.props, self.cfg.skin, step)?;
+        b.cells = Some(Cells::new(&self.input(b.pos)));
+        Ok(())
+    }
+
+    /// Member `rank`'s rows (into its own buffer) and walls within reach of its bodies.
+    fn rows_of_member(&self, rank: usize) {
+        // SAFETY: the leader writes `built` only while the others wait.
+        let b = unsafe { self.built.get() };
+        let range = b.ranges[rank].clone();
+        let input = self.input(b.pos);
+        let cells = b.cells.as_ref().expect("cells of the build");
+        // SAFETY: each member writes its own buffer and its own bodies' walls.
+        let rows = unsafe { self.rows.part(rank..rank + 1) };
+        b.list
+            .rows(b.state, range.clone(), &input, cells, &mut rows[0]);
+        let near = unsafe { self.near_walls.part(range.clone()) };
+        for (i, out) in range.zip(near) {
+            *out = self.walls_within_reach(i, b.pos[i]);
+        }
+    }
+
+    /// The members' rows into the new list, its state, and the members' new ranges.
+    fn assemble(&self, b: &mut Built) {
+        // SAFETY: the leader alone runs, the others wait at a barrier.
+        let rows = unsafe { self.rows.all() };
+        *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.state);
+        b.state_raw = Raw::of(b.state);
+        b.ranges = member_ranges(b.list, b.pos.len(), b.ranges.len());
+        b.rebuilds += 1;
+    }
+
+    fn input<'p>(&'p self, pos: &'p [[f64; 2]]) -> BuildInput<'p> {
+        BuildInput {
+            pos,
             radius: &self.props.radius,
             inv_mass: &self.props.inv_mass,
             driven: &self.props.driven,
             skin: self.cfg.skin,
             history: self.cfg.law.has_friction(),
             period: self.cfg.period,
-        };
-        self.list = NeighbourList::build(&input, &self.list);
-        self.near_walls = self.walls_within_reach();
-        self.rebuild = false;
-        self.rebuilds += 1;
-        Ok(())
+        }
     }
 
-    /// Per body, a bit per wall closer than r + skin at the list build (a body moves less than
-    /// skin / 2 before the next build, so no other wall can touch it; driven bodies: none).
-    fn walls_within_reach(&self) -> Vec<u64> {
-        let (p, skin) = (&self.props, self.cfg.skin);
-        self.cur
+    /// A bit per wall closer than r + skin at the list build (a body moves less than skin / 2
+    /// before the next build, so no other wall can touch it; driven bodies: none).
+    fn walls_within_reach(&self, i: usize, x: [f64; 2]) -> u64 {
+        let (p, skin) = (self.props, self.cfg.skin);
+        if p.driven[i] {
+            return 0;
+        }
+        self.cfg
+            .walls
             .iter()
             .enumerate()
-            .map(|(i, d)| {
-                if p.driven[i] {
-                    return 0;
-                }
-                self.cfg
-                    .walls
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, w)| wall_distance(w, d.x) < p.radius[i] + skin)
-                    .fold(0u64, |m, (k, _)| m | 1 << k)
-            })
-            .collect()
+            .filter(|(_, w)| wall_distance(w, x) < p.radius[i] + skin)
+            .fold(0u64, |m, (k, _)| m | 1 << k)
     }
 
-    /// Every position finite, and the bounding box small enough for a cell list of O(N) cells.
-    fn check_bounds(&self, pos: &[[f64; 2]]) -> Result<(), DemError> {
-        let unstable = |i: usize| DemError::Unstable {
-            step: self.step,
-            id: self.props.id[i],
-            pos: pos[i],
-        };
-        if let Some(i) = pos
-            .iter()
-            .position(|p| !(p[0].is_finite() && p[1].is_finite()))
-        {
-            return Err(unstable(i));
+    /// The read-only view of a phase (pass k reads `cur`).
+    ///
+    /// # Safety
+    /// Nobody writes `cur`, `awake` or `near_walls` while it lives.
+    unsafe fn pass<'p>(&'p self, b: &'p Built, cur: Raw<Dyn>, kick: f64) -> Pass<'p> {
+        // SAFETY: per the contract.
+        unsafe {
+            Pass {
+                cfg: self.cfg,
+                p: self.props,
+                cur: cur.all(),
+                list: b.list,
+                awake: self.awake.all(),
+                near_walls: self.near_walls.all(),
+                kick,
+            }
         }
-        let r_max = self.props.radius.iter().cloned().fold(0.0, f64::max);
-        let side = 2.0 * r_max + self.cfg.skin;
-        let limit = (64 * pos.len() + 4096) as f64;
-        let extent = |a: usize| {
-            let (lo, hi) = pos
-                .iter()
-                .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
-            ((hi - lo) / side + 1.0, lo, hi)
-        };
-        let (nx, ..) = extent(0);
-        let (ny, lo, hi) = extent(1);
-        if nx * ny > limit {
-            let mid = 0.5 * (lo + hi);
-            let far = (0..pos.len())
-                .max_by(|&a, &b| (pos[a][1] - mid).abs().total_cmp(&(pos[b][1] - mid).abs()))
-                .unwrap_or(0);
-            return Err(unstable(far));
+    }
+
+    /// Phase A over `range`: each listed pair once (its force on the owner kept in the
+    /// pair's state), the owner's sum with its walls and weight into `partial`.
+    fn forces<const F: bool, const R: bool, const S: bool>(
+        &self,
+        range: Range<usize>,
+        cur: Raw<Dyn>,
+        kick: f64,
+    ) {
+        let (nw, stride) = (self.cfg.walls.len(), self.cfg.walls.len().max(1));
+        // SAFETY: in phase A each member writes the pair states, wall histories and partial
+        // sums of its own bodies, and nobody writes cur, awake or near_walls.
+        let b = unsafe { self.built.get() };
+        let ctx = unsafe { self.pass(b, cur, kick) };
+        let start = &b.list.start;
+        let state = unsafe { b.state_raw.part(start[range.start]..start[range.end]) };
+        let wxi = unsafe { self.wall_xi.part(range.start * stride..range.end * stride) };
+        let partial = unsafe { self.partial.part(range.clone()) };
+        let mut off = 0;
+        for (k, (i, out)) in range.zip(partial).enumerate() {
+            let len = start[i + 1] - start[i];
+            let wrow = &mut wxi[k * stride..k * stride + nw];
+            *out = ctx.own::<F, R, S>(i, &mut state[off..off + len], wrow);
+            off += len;
         }
-        Ok(())
     }
 
-    fn chunk_len(&self) -> usize {
-        (self.len() / (4 * rayon::current_num_threads())).clamp(64, 4096)
-    }
-
-    /// One force + integration step with kick factor 1 (a step) or ½ (the setup).
-    fn pass(&mut self, kick: f64) {
-        let friction = self.cfg.law.has_friction();
-        let rotation = self.cfg.rotation;
-        let sleep = self.cfg.sleep.is_some();
-        let max_disp2 = match (friction, rotation, sleep) {
-            (false, false, false) => self.pass_with::<false, false, false>(kick),
-            (false, false, true) => self.pass_with::<false, false, true>(kick),
-            (false, true, false) => self.pass_with::<false, true, false>(kick),
-            (false, true, true) => self.pass_with::<false, true, true>(kick),
-            (true, false, false) => self.pass_with::<true, false, false>(kick),
-            (true, false, true) => self.pass_with::<true, false, true>(kick),
-            (true, true, false) => self.pass_with::<true, true, false>(kick),
-            (true, true, true) => self.pass_with::<true, true, true>(kick),
-        };
-        let half_skin = 0.5 * self.cfg.skin;
-        self.rebuild = max_disp2 > half_skin * half_skin;
-    }
-
-    /// Phase A computes each listed pair once (its force on the owner into `pair_force`, the
-    /// owner's sum with its walls and weight into `partial`); phase B adds each body's
-    /// reactions from the pairs it does not own (transposed list, fixed order) and integrates.
-    /// Returns the largest squared displacement since the list build.
-    fn pass_with<const F: bool, const R: bool, const S: bool>(&mut self, kick: f64) -> f64 {
-        let chunk = self.chunk_len();
-        let n = self.len();
-        let nw = self.cfg.walls.len();
-        let stride = nw.max(1);
-        if S {
-            self.mark_awake();
+    /// Phase B over `range`: each body's reactions from the pairs it does not own (in the
+    /// fixed order of the transposed list), then its update into `nxt`. Returns the largest
+    /// squared displacement since the list build.
+    fn integrate<const R: bool, const S: bool>(
+        &self,
+        range: Range<usize>,
+        cur: Raw<Dyn>,
+        nxt: Raw<Dyn>,
+        kick: f64,
+    ) -> f64 {
+        // SAFETY: in phase B each member writes its own bodies' nxt and load, and nobody
+        // writes cur, awake, near_walls, partial sums or pair states.
+        let b = unsafe { self.built.get() };
+        let ctx = unsafe { self.pass(b, cur, kick) };
+        let (partial, pf) = unsafe { (self.partial.all(), b.state_raw.all()) };
+        let out = unsafe { nxt.part(range.clone()) };
+        let load = unsafe { self.load.part(range.clone()) };
+        let mut max = 0.0f64;
+        for ((i, out), load) in range.zip(out).zip(load) {
+            max = max.max(ctx.body::<R, S>(i, out, load, partial[i], pf));
         }
-        let view = ListView {
-            start: &self.list.start,
-            pair: &self.list.pair,
-            t_start: &self.list.t_start,
-            t_entry: &self.list.t_entry,
-            reference: &self.list.reference,
-        };
-        let ctx = Pass {
-            cfg: &self.cfg,
-            p: &self.props,
-            cur: &self.cur,
-            list: &view,
-            awake: &self.awake,
-            near_walls: &self.near_walls,
-            kick,
-        };
-        let state_chunks = split_rows(&mut self.list.state, &self.list.start, chunk, n);
-        self.partial
-            .par_chunks_mut(chunk)
-            .zip(state_chunks.into_par_iter())
-            .zip(self.wall_xi.par_chunks_mut(chunk * stride))
-            .enumerate()
-            .for_each(|(c, ((part, state), wxi))| {
-                let mut off = 0;
-                for (k, out) in part.iter_mut().enumerate() {
-                    let i = c * chunk + k;
-                    let len = ctx.list.start[i + 1] - ctx.list.start[i];
-                    let wrow = &mut wxi[k * stride..k * stride + nw];
-                    *out = ctx.own::<F, R, S>(i, &mut state[off..off + len], wrow);
-                    off += len;
-                }
-            });
-        let (pf, partial) = (&self.list.state[..], &self.partial[..]);
-        self.nxt
-            .par_chunks_mut(chunk)
-            .zip(self.load.par_chunks_mut(chunk))
-            .enumerate()
-            .map(|(c, (nxt, load))| {
-                let mut max = 0.0f64;
-                for k in 0..nxt.len() {
-                    let i = c * chunk + k;
-                    let d2 = ctx.body::<R, S>(i, &mut nxt[k], &mut load[k], partial[i], pf);
-                    max = max.max(d2);
-                }
-                max
-            })
-            .reduce(|| 0.0, f64::max)
+        max
     }
 
-    /// Which bodies take part in this step: awake ones, and sleeping ones a moving body
-    /// touches.
-    fn mark_awake(&mut self) {
+    /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
+    /// moving body touches.
+    fn mark_awake(&self, range: Range<usize>, cur: Raw<Dyn>) {
         let rule = self.cfg.sleep.expect("sleep rule");
-        let (cur, p, l, period) = (&self.cur, &self.props, &self.list, self.cfg.period);
-        self.awake.resize(cur.len(), true);
-        self.awake.par_iter_mut().enumerate().for_each(|(i, a)| {
+        let (p, period) = (self.props, self.cfg.period);
+        // SAFETY: in this phase each member writes its own bodies' flags; nobody writes cur.
+        let l = &*unsafe { self.built.get() }.list;
+        let cur = unsafe { cur.all() };
+        let awake = unsafe { self.awake.part(range.clone()) };
+        for (i, a) in range.zip(awake) {
             let me = &cur[i];
             if !me.asleep {
                 *a = true;
-                return;
+                continue;
             }
             let own = l.nbr[l.start[i]..l.start[i + 1]].iter();
             let others = l.t_owner[l.t_start[i]..l.t_start[i + 1]].iter();
@@ -548,7 +737,7 @@ impl System {
                 let dx = nearest(me.x[0] - o.x[0], period);
                 !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
             });
-        });
+        }
     }
 }
 
@@ -560,18 +749,38 @@ struct Partial {
     torque: f64,
 }
 
-/// Splits a per-entry array into one slice per chunk of bodies.
-fn split_rows<'a, T>(v: &'a mut [T], start: &[usize], chunk: usize, n: usize) -> Vec<&'a mut [T]> {
-    let chunks = n.div_ceil(chunk);
-    let mut out = Vec::with_capacity(chunks);
-    let mut rest = v;
-    for c in 0..chunks {
-        let (lo, hi) = (start[c * chunk], start[((c + 1) * chunk).min(n)]);
-        let (head, tail) = rest.split_at_mut(hi - lo);
-        out.push(head);
-        rest = tail;
+/// Every position finite, and the bounding box small enough for a cell list of O(N) cells.
+fn check_bounds(pos: &[[f64; 2]], p: &Props, skin: f64, step: u64) -> Result<(), DemError> {
+    let unstable = |i: usize| DemError::Unstable {
+        step,
+        id: p.id[i],
+        pos: pos[i],
+    };
+    if let Some(i) = pos
+        .iter()
+        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(unstable(i));
     }
-    out
+    let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+    let side = 2.0 * r_max + skin;
+    let limit = (64 * pos.len() + 4096) as f64;
+    let extent = |a: usize| {
+        let (lo, hi) = pos
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p[a]), h.max(p[a])));
+        ((hi - lo) / side + 1.0, lo, hi)
+    };
+    let (nx, ..) = extent(0);
+    let (ny, lo, hi) = extent(1);
+    if nx * ny > limit {
+        let mid = 0.5 * (lo + hi);
+        let far = (0..pos.len())
+            .max_by(|&a, &b| (pos[a][1] - mid).abs().total_cmp(&(pos[b][1] - mid).abs()))
+            .unwrap_or(0);
+        return Err(unstable(far));
+    }
+    Ok(())
 }
 
 /// The nearest-image separation along a periodic axis of period `period` (positions within
@@ -619,21 +828,12 @@ impl Props {
     }
 }
 
-/// The parts of the neighbour list a pass reads.
-struct ListView<'a> {
-    start: &'a [usize],
-    pair: &'a [PairConst],
-    t_start: &'a [usize],
-    t_entry: &'a [u32],
-    reference: &'a [[f64; 2]],
-}
-
 /// Read-only view of the current step for the parallel passes.
 struct Pass<'a> {
     cfg: &'a Config,
     p: &'a Props,
     cur: &'a [Dyn],
-    list: &'a ListView<'a>,
+    list: &'a NeighbourList,
     /// Per body, whether it takes part in the step (sleeping only).
     awake: &'a [bool],
     near_walls: &'a [u64],
