@@ -523,7 +523,10 @@ impl Shared<'_> {
         let mut last = passes.start;
         for k in passes {
             last = k;
-            let (cur, nxt) = (self.bufs[(k % 2) as usize], self.bufs[(k % 2 ^ 1) as usize]);
+            let (cur, nxt) = (
+                self.bufs[(k % 2) as usize],
+                self.bufs[((k + 1) % 2) as usize],
+            );
             if rebuild && !self.build(m, cur, step0 + k) {
                 return (k, true);
             }

@@ -13,10 +13,11 @@
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
-/// Spins before a waiting member starts yielding its core (a few µs at most: a step's phases
-/// are tens of µs, so a balanced wait ends well within the spin).
-const SPINS: u32 = 20_000;
+/// How long a waiting member spins before it starts yielding its core: longer than the
+/// imbalance of a phase (a few µs of tens), far shorter than a scheduler's time slice.
+const SPIN_TIME: Duration = Duration::from_micros(50);
 
 /// A reusable barrier for a fixed team: spins (the waits between phases of a µs-scale step
 /// are far shorter than a futex sleep and wake-up), then yields its core on every round, so
@@ -52,14 +53,19 @@ impl Barrier {
             self.generation.fetch_add(1, Ordering::Release);
             return;
         }
-        let mut spins = 0;
+        let start = Instant::now();
+        let mut spinning = true;
+        let mut rounds = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
             assert!(
                 !self.poisoned.load(Ordering::Relaxed),
                 "another member of the DEM team panicked"
             );
-            if spins < SPINS {
-                spins += 1;
+            rounds = rounds.wrapping_add(1);
+            if spinning && rounds % 64 == 0 {
+                spinning = start.elapsed() < SPIN_TIME;
+            }
+            if spinning {
                 std::hint::spin_loop();
             } else {
                 std::thread::yield_now();
