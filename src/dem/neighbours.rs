@@ -6,6 +6,10 @@
 //! each entry carried over from the previous list; and its transpose: for every body k the
 //! entries that name it, in entry order, so that each body gathers the reactions of the pairs
 //! it does not own in a fixed order (sums do not depend on thread scheduling).
+//! A build is split so that a team can share it: [`Cells::new`] (one thread), then
+//! [`NeighbourList::rows`] for consecutive ranges of bodies (one per member, into its own
+//! [`Rows`]), then [`NeighbourList::assemble`] (one thread: the rows joined in order, the
+//! transpose); the list does not depend on how the bodies were split.
 //! Driven–driven pairs are excluded. Cost O(N): cells of side at least 2 r_max + skin, 3×3
 //! stencil. With a periodic x axis of period L (positions in [0, L)) the cells tile [0, L)
 //! exactly, the stencil wraps around, and distances take the nearest image (L must exceed
@@ -381,6 +385,51 @@ mod tests {
             }
         }
         assert_eq!(across > 0, period.is_some(), "{across} pairs across x = 0");
+    }
+
+    #[test]
+    fn rows_found_in_parts_assemble_into_the_same_list_and_carry_histories() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 300;
+        let pos: Vec<[f64; 2]> = (0..n)
+            .map(|_| [rng.random_range(0.0..12.0), rng.random_range(0.0..6.0)])
+            .collect();
+        let radius = vec![0.3; n];
+        let (inv_mass, driven) = (vec![1.0; n], vec![false; n]);
+        let input = BuildInput {
+            pos: &pos,
+            radius: &radius,
+            inv_mass: &inv_mass,
+            driven: &driven,
+            skin: 0.1,
+            history: true,
+            period: None,
+        };
+        let cells = Cells::new(&input);
+        let build = |old: &NeighbourList, state: &[PairState], cuts: &[usize]| {
+            let parts: Vec<Rows> = cuts
+                .windows(2)
+                .map(|w| {
+                    let mut rows = Rows::default();
+                    old.rows(state, w[0]..w[1], &input, &cells, &mut rows);
+                    rows
+                })
+                .collect();
+            let mut new_state = Vec::new();
+            let list = NeighbourList::assemble(&parts, &input, &mut new_state);
+            (list, new_state)
+        };
+        let (whole, mut state) = build(&NeighbourList::default(), &[], &[0, n]);
+        for (e, s) in state.iter_mut().enumerate() {
+            s.xi = e as f64 + 1.0;
+        }
+        let (split, split_state) = build(&whole, &state, &[0, 17, 150, n]);
+        assert_eq!(split.start, whole.start);
+        assert_eq!(split.nbr, whole.nbr);
+        assert_eq!(split.t_entry, whole.t_entry);
+        let xi: Vec<f64> = split_state.iter().map(|s| s.xi).collect();
+        let want: Vec<f64> = state.iter().map(|s| s.xi).collect();
+        assert_eq!(xi, want, "the same pairs keep their histories");
     }
 
     #[test]

@@ -13,14 +13,20 @@
 //! wrapped into [0, L) at each neighbour-list build (between builds they may stray by at most
 //! half the skin, which [`System::pos`] undoes).
 //!
-//! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), in two parallel
-//! phases per step over the current buffer (x^n, v^{n−½}). Phase A: each contact is computed
-//! once, by the body whose (half) neighbour row lists it, which keeps the pair's force for its
-//! partner and sums its own pairs, walls and weight. Phase B: each body adds the reactions of
-//! the pairs its partners own, in the fixed order of the transposed list, and writes
-//! v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer. Nothing is
-//! scattered and every sum has a fixed order, so results do not depend on the thread count. Discs have mass ρπr² and moment of inertia m r²/2; driven discs have
-//! infinite mass (m_eff = m of the grain they touch), feel no gravity and no walls.
+//! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), in two phases
+//! per step over the current buffer (x^n, v^{n−½}), run by a team of threads (`team.rs`)
+//! spawned once per [`System::run`], each member owning a contiguous range of bodies (of
+//! about equal work, re-split at each list build). Phase A: each contact is computed once,
+//! by the body whose (half) neighbour row lists it, which keeps the pair's force for its
+//! partner and sums its own pairs, walls and weight. Barrier. Phase B: each body adds the
+//! reactions of the pairs its partners own, in the fixed order of the transposed list, and
+//! writes v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer.
+//! Barrier (with sleeping, a third phase first marks the sleepers a moving body touches).
+//! List builds run on the same team: the leader sorts the positions into cells, each member
+//! finds its bodies' rows, the leader joins them. Nothing is scattered and every sum has a
+//! fixed order, so results do not depend on the thread count. Discs have mass ρπr² and
+//! moment of inertia m r²/2; driven discs have infinite mass (m_eff = m of the grain they
+//! touch), feel no gravity and no walls.
 //! Without rotation, no angular velocity is stored or integrated.
 
 use super::DemError;
