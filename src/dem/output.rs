@@ -13,8 +13,9 @@
 use super::DemError;
 use super::bed::write_atomically;
 use super::system::System;
-use crate::dump::write::{Style, write_frame};
+use crate::dump::write::{Style, WriteError, write_frame_part};
 use crate::dump::{Boundary, Frame, SimBox};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -101,14 +102,28 @@ pub fn frame(sys: &System, timestep: u64, length: f64) -> Frame {
     }
 }
 
-/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed).
+/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed), its rows
+/// formatted in one part per thread of the current rayon pool (the text does not depend on
+/// the parts).
 pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
     let path = dir.join(format!("dump.{}.txt", frame.timestep));
-    let mut bytes = Vec::with_capacity(frame.len() * 96);
-    write_frame(&mut bytes, frame, Style::Lammps).map_err(|e| DemError::Io {
-        path: path.display().to_string(),
-        source: std::io::Error::other(e.to_string()),
-    })?;
+    let (n, parts) = (frame.len(), rayon::current_num_threads().max(1));
+    let pieces: Vec<Result<Vec<u8>, WriteError>> = (0..parts)
+        .into_par_iter()
+        .map(|k| {
+            let atoms = n * k / parts..n * (k + 1) / parts;
+            let mut bytes = Vec::with_capacity(atoms.len() * 96 + 512);
+            write_frame_part(&mut bytes, frame, Style::Lammps, atoms)?;
+            Ok(bytes)
+        })
+        .collect();
+    let mut bytes = Vec::with_capacity(n * 96 + 512);
+    for piece in pieces {
+        bytes.extend_from_slice(&piece.map_err(|e| DemError::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::other(e.to_string()),
+        })?);
+    }
     write_atomically(&path, &bytes)?;
     Ok(path)
 }

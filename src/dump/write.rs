@@ -59,6 +59,18 @@ enum Source<'a> {
 /// Writes `frame` as one `dump custom` frame in `style`. Output is buffered internally, so
 /// `w` may be a plain `File`.
 pub fn write_frame(w: &mut impl Write, frame: &Frame, style: Style) -> Result<(), WriteError> {
+    write_frame_part(w, frame, style, 0..frame.len())
+}
+
+/// Writes the rows of atoms `atoms` of `frame`, after the frame's header when `atoms` starts
+/// at 0: the parts of consecutive ranges covering the frame, concatenated, are the text of
+/// [`write_frame`] (so that parts can be formatted in parallel).
+pub fn write_frame_part(
+    w: &mut impl Write,
+    frame: &Frame,
+    style: Style,
+    atoms: std::ops::Range<usize>,
+) -> Result<(), WriteError> {
     let names = column_names(frame);
     let sources = names
         .iter()
@@ -66,9 +78,11 @@ pub fn write_frame(w: &mut impl Write, frame: &Frame, style: Style) -> Result<()
         .collect::<Result<Vec<_>, _>>()?;
     check_lengths(frame, &names, &sources)?;
     let mut buf = Vec::with_capacity(1 << 16);
-    write_header(&mut buf, frame, &names, style)?;
+    if atoms.start == 0 {
+        write_header(&mut buf, frame, &names, style)?;
+    }
     let scaled = scaled_positions(frame, &sources);
-    for i in 0..frame.len() {
+    for i in atoms {
         for (k, (name, src)) in names.iter().zip(&sources).enumerate() {
             if k > 0 {
                 buf.push(b' ');
@@ -367,6 +381,20 @@ mod tests {
             -5.0000000000000000e-01 5.0000000000000000e-01\n\
             ITEM: ATOMS id type x y z radius\n7 1 0.1 1e-7 0 0.335\n3 2 2 3.25 0 0.235\n";
         assert_eq!(String::from_utf8(out).unwrap(), expected);
+    }
+
+    #[test]
+    fn parts_of_consecutive_ranges_make_the_whole_frame() {
+        let frame = two_atoms();
+        for style in [Style::Lammps, Style::Liggghts] {
+            let mut whole = Vec::new();
+            write_frame(&mut whole, &frame, style).unwrap();
+            let mut parts = Vec::new();
+            for r in [0..1, 1..2] {
+                write_frame_part(&mut parts, &frame, style, r).unwrap();
+            }
+            assert_eq!(parts, whole);
+        }
     }
 
     #[test]
