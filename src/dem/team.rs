@@ -62,7 +62,7 @@ impl Barrier {
                 "another member of the DEM team panicked"
             );
             rounds = rounds.wrapping_add(1);
-            if spinning && rounds % 64 == 0 {
+            if spinning && rounds.is_multiple_of(64) {
                 spinning = start.elapsed() < SPIN_TIME;
             }
             if spinning {
