@@ -35,6 +35,7 @@ use super::neighbours::{BuildInput, Cells, NeighbourList, PairState, Rows};
 use super::team::{self, LeaderCell, Member, Raw};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
 
 /// A half-plane wall: bodies live on the side `normal` points to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,6 +151,8 @@ pub struct System {
     rows: Vec<Rows>,
     /// Positions at the last list build.
     pos: Vec<[f64; 2]>,
+    /// The bodies of each member of the last team.
+    split: Split,
     /// Per body: its own pairs', walls' and weight's forces (phase A of a pass).
     partial: Vec<Partial>,
     /// Per body: whether it takes part in the step (sleeping only).
@@ -213,6 +216,7 @@ impl System {
             state: Vec::new(),
             rows: Vec::new(),
             pos: Vec::with_capacity(n),
+            split: Split::default(),
             near_walls: vec![0; n],
             partial: vec![Partial::default(); n],
             awake: vec![true; n],
@@ -411,7 +415,7 @@ impl System {
         }
         let size = self.team_size();
         self.rows.resize_with(size, Rows::default);
-        let ranges = member_ranges(&self.list, self.cur.len(), size);
+        let ranges = self.split.balanced(&self.list, self.cur.len(), size);
         let state = &mut self.state;
         let state_raw = Raw::of(state);
         let mut built = Built {
@@ -435,6 +439,7 @@ impl System {
             wall_xi: Raw::of(&mut self.wall_xi),
             rows: Raw::of(&mut self.rows),
             slots: (0..size).map(|_| Slot::default()).collect(),
+            busy: (0..size).map(|_| Slot::default()).collect(),
             failed: AtomicBool::new(false),
             built: LeaderCell::new(&mut built),
         };
@@ -442,8 +447,17 @@ impl System {
         let (last, rebuild) = team::run(size, |m| {
             shared.member::<F, R, S>(m, first..first + count, rebuild, step0)
         });
+        let busy = shared
+            .busy
+            .iter()
+            .map(|t| t.0.load(Ordering::Relaxed) as f64);
+        let busy = busy.collect();
         drop(shared);
         let (error, rebuilds) = (built.error.take(), built.rebuilds);
+        self.split = Split {
+            ranges: std::mem::take(&mut built.ranges),
+            busy,
+        };
         self.rebuilds += rebuilds;
         self.rebuild = rebuild;
         self.step = step0 + last;
@@ -458,22 +472,52 @@ impl System {
 /// barriers around it.
 const MIN_BODIES_PER_MEMBER: usize = 64;
 
-/// The members' ranges of bodies, of about equal work: a body weighs 4, each entry of the
-/// list 1 in its owner's row and 1 in its partner's transposed row (by count before the first
-/// build).
-fn member_ranges(list: &NeighbourList, n: usize, size: usize) -> Vec<Range<usize>> {
-    let built = list.len() == n;
-    let weight = |b: usize| {
-        if built {
-            4 * b + list.start[b] + list.t_start[b]
-        } else {
-            b
-        }
-    };
-    (0..size).map(|k| team::split(n, size, k, weight)).collect()
+/// How the bodies are split among the members of a team: their ranges, and the time each
+/// spent in the phases of a step on its range since the ranges were set (ns; the next split
+/// evens it out).
+#[derive(Debug, Clone, Default)]
+struct Split {
+    ranges: Vec<Range<usize>>,
+    busy: Vec<f64>,
 }
 
-/// A pass's largest squared displacement of one member's bodies, on a cache line of its own.
+impl Split {
+    /// The ranges for `size` members over `list` (n bodies), of about equal expected time: a
+    /// body weighs 4, each entry of the list 1 in its owner's row and 1 in its partner's
+    /// transposed row (by count before the first build), each weight unit of a range costing
+    /// what it cost under the previous split (when every member of the same team measured
+    /// some time). The physics does not depend on the split.
+    fn balanced(&self, list: &NeighbourList, n: usize, size: usize) -> Vec<Range<usize>> {
+        let built = list.len() == n;
+        let weight = |b: usize| {
+            if built {
+                (4 * b + list.start[b] + list.t_start[b]) as f64
+            } else {
+                b as f64
+            }
+        };
+        let measured = self.ranges.len() == size && self.busy.iter().all(|&t| t > 0.0);
+        let rates: Vec<f64> = self
+            .ranges
+            .iter()
+            .zip(&self.busy)
+            .map(|(r, &t)| t / (weight(r.end) - weight(r.start)).max(1.0))
+            .collect();
+        let cost = |b: usize| {
+            if !measured {
+                return weight(b);
+            }
+            let part = |(r, rate): (&Range<usize>, &f64)| {
+                rate * (weight(b.clamp(r.start, r.end)) - weight(r.start))
+            };
+            self.ranges.iter().zip(&rates).map(part).sum()
+        };
+        (0..size).map(|k| team::split(n, size, k, cost)).collect()
+    }
+}
+
+/// A value of one member's (a pass's largest squared displacement of its bodies, its busy
+/// time), on a cache line of its own.
 #[derive(Debug, Default)]
 #[repr(align(128))]
 struct Slot(AtomicU64);
@@ -509,6 +553,8 @@ struct Shared<'a> {
     /// One buffer of rows per member, for list builds.
     rows: Raw<Rows>,
     slots: Vec<Slot>,
+    /// Per member: ns spent in the phases of steps since its range was set.
+    busy: Vec<Slot>,
     /// A build found the positions unusable (the error is in `built`).
     failed: AtomicBool,
     built: LeaderCell<Built<'a>>,
@@ -543,9 +589,16 @@ impl Shared<'_> {
                 self.mark_awake(range.clone(), cur);
                 m.barrier.wait();
             }
+            let t0 = Instant::now();
             self.forces::<F, R, S>(range.clone(), cur, kick);
+            let t1 = Instant::now();
             m.barrier.wait();
+            let t2 = Instant::now();
             let d2 = self.integrate::<R, S>(range, cur, nxt, kick);
+            let busy = (t1 - t0) + t2.elapsed();
+            self.busy[m.rank]
+                .0
+                .fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
             self.slots[m.rank].0.store(d2.to_bits(), Ordering::Relaxed);
             m.barrier.wait();
             let max = self.slots.iter().map(|s| s.0.load(Ordering::Relaxed));
@@ -614,13 +667,22 @@ impl Shared<'_> {
         }
     }
 
-    /// The members' rows into the new list, its state, and the members' new ranges.
+    /// The members' rows into the new list, its state, and the members' new ranges (from
+    /// their times on the old ones, which restart).
     fn assemble(&self, b: &mut Built) {
         // SAFETY: the leader alone runs, the others wait at a barrier.
         let rows = unsafe { self.rows.all() };
         *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.state);
         b.state_raw = Raw::of(b.state);
-        b.ranges = member_ranges(b.list, b.pos.len(), b.ranges.len());
+        let busy = self.busy.iter().map(|t| t.0.load(Ordering::Relaxed) as f64);
+        let split = Split {
+            ranges: std::mem::take(&mut b.ranges),
+            busy: busy.collect(),
+        };
+        b.ranges = split.balanced(b.list, b.pos.len(), split.ranges.len());
+        self.busy
+            .iter()
+            .for_each(|t| t.0.store(0, Ordering::Relaxed));
         b.rebuilds += 1;
     }
 

@@ -219,13 +219,13 @@ impl<T> LeaderCell<T> {
 
 /// Splits 0..n into `size` contiguous ranges of about equal `weight` (cumulative: `weight(b)`
 /// is the weight of 0..b, non-decreasing, `weight(0) = 0`); range `rank`.
-pub fn split(n: usize, size: usize, rank: usize, weight: impl Fn(usize) -> usize) -> Range<usize> {
+pub fn split(n: usize, size: usize, rank: usize, weight: impl Fn(usize) -> f64) -> Range<usize> {
     let total = weight(n);
     let cut = |k: usize| {
         if k >= size {
             return n;
         }
-        let target = total * k / size;
+        let target = total * k as f64 / size as f64;
         // the first b with weight(b) ≥ target
         let (mut lo, mut hi) = (0, n);
         while lo < hi {
@@ -291,12 +291,12 @@ mod tests {
 
     #[test]
     fn ranges_split_by_weight_cover_everything_once() {
-        let w = |b: usize| b * b; // later items weigh more
+        let w = |b: usize| (b * b) as f64; // later items weigh more
         let parts: Vec<_> = (0..3).map(|k| split(100, 3, k, w)).collect();
         assert_eq!(parts[0].start, 0);
         assert_eq!(parts[2].end, 100);
         assert!(parts.windows(2).all(|p| p[0].end == p[1].start));
         assert!(parts[0].len() > parts[2].len());
-        assert_eq!(split(0, 2, 1, |_| 0), 0..0);
+        assert_eq!(split(0, 2, 1, |_| 0.0), 0..0);
     }
 }
