@@ -13,8 +13,9 @@
 use super::DemError;
 use super::bed::write_atomically;
 use super::system::System;
-use crate::dump::write::{Style, write_frame};
+use crate::dump::write::{Style, WriteError, write_frame_part};
 use crate::dump::{Boundary, Frame, SimBox};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -101,59 +102,30 @@ pub fn frame(sys: &System, timestep: u64, length: f64) -> Frame {
     }
 }
 
-/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed).
+/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed), its rows
+/// formatted in one part per thread of the current rayon pool (the text does not depend on
+/// the parts).
 pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
     let path = dir.join(format!("dump.{}.txt", frame.timestep));
-    let mut bytes = Vec::with_capacity(frame.len() * 96);
-    write_frame(&mut bytes, frame, Style::Lammps).map_err(|e| DemError::Io {
-        path: path.display().to_string(),
-        source: std::io::Error::other(e.to_string()),
-    })?;
+    let (n, parts) = (frame.len(), rayon::current_num_threads().max(1));
+    let pieces: Vec<Result<Vec<u8>, WriteError>> = (0..parts)
+        .into_par_iter()
+        .map(|k| {
+            let atoms = n * k / parts..n * (k + 1) / parts;
+            let mut bytes = Vec::with_capacity(atoms.len() * 96 + 512);
+            write_frame_part(&mut bytes, frame, Style::Lammps, atoms)?;
+            Ok(bytes)
+        })
+        .collect();
+    let mut bytes = Vec::with_capacity(n * 96 + 512);
+    for piece in pieces {
+        bytes.extend_from_slice(&piece.map_err(|e| DemError::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::other(e.to_string()),
+        })?);
+    }
     write_atomically(&path, &bytes)?;
     Ok(path)
-}
-
-/// Frames handed to other worker threads and not yet written, beyond which frames are written
-/// at once (bounds the memory held by pending frames).
-const MAX_PENDING: usize = 4;
-
-/// Runs `body` with a `submit` that writes dump frames on the worker pool, so that with two
-/// or more threads the formatting overlaps the next steps (with one thread, frames beyond
-/// [`MAX_PENDING`] are written at once: the work is the same). Waits for every write; the
-/// first write error, else `body`'s result. The files do not depend on the thread count.
-pub fn overlapped_writes<R: Send>(
-    dir: &Path,
-    body: impl FnOnce(&mut dyn FnMut(Frame) -> Result<(), DemError>) -> Result<R, DemError> + Send,
-) -> Result<R, DemError> {
-    use std::sync::Mutex;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let error: Mutex<Option<DemError>> = Mutex::new(None);
-    let pending = AtomicUsize::new(0);
-    let threads = rayon::current_num_threads();
-    let result = rayon::scope(|s| {
-        let (error, pending) = (&error, &pending);
-        let mut submit = |frame: Frame| -> Result<(), DemError> {
-            if threads == 1 || pending.load(Ordering::Acquire) >= MAX_PENDING {
-                return write_dump(dir, &frame).map(|_| ());
-            }
-            pending.fetch_add(1, Ordering::AcqRel);
-            s.spawn(move |_| {
-                if let Err(e) = write_dump(dir, &frame) {
-                    error
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .get_or_insert(e);
-                }
-                pending.fetch_sub(1, Ordering::AcqRel);
-            });
-            Ok(())
-        };
-        body(&mut submit)
-    });
-    match error.into_inner().unwrap_or_else(|p| p.into_inner()) {
-        Some(e) => Err(e),
-        None => result,
-    }
 }
 
 /// The plough's force history, `step time fx fy` per output step.
