@@ -428,21 +428,24 @@ fn open_text(path: &Path) -> io::Result<(bool, Box<dyn BufRead>)> {
     if n == 2 && magic == [0x1f, 0x8b] {
         Ok((true, Box::new(gz_reader(f))))
     } else {
-        Ok((false, Box::new(MappedReader::new(f, MAP_WINDOW)?)))
+        Ok((false, Box::new(MappedReader::new(f, MAP_WINDOWS)?)))
     }
 }
 
-/// Bytes of a plain file mapped at once by [`MappedReader`].
-const MAP_WINDOW: usize = 8 << 20;
+/// Bytes of a plain file mapped at once by [`MappedReader`]: the first window is small (a
+/// header read touches no more), each next one twice as long, up to the last.
+const MAP_WINDOWS: (usize, usize) = (64 << 10, 8 << 20);
 
 /// A plain file read through a sliding memory map: like a `BufReader`, but the bytes are
-/// not copied out of the page cache first. At most [`MAP_WINDOW`] bytes are mapped at a
-/// time, so memory stays bounded whatever the size of the file; the length is the file's
+/// not copied out of the page cache first. At most [`MAP_WINDOWS`]`.1` bytes are mapped at
+/// a time, so memory stays bounded whatever the size of the file; the length is the file's
 /// when it was opened (a file a simulation is still appending to is read that far).
 struct MappedReader {
     file: File,
     len: u64,
+    /// Lengths of the next window and of the longest.
     window: usize,
+    max_window: usize,
     /// The current window, and its start in the file.
     map: Option<memmap2::Mmap>,
     start: u64,
@@ -451,12 +454,13 @@ struct MappedReader {
 }
 
 impl MappedReader {
-    /// A reader of `file` mapping `window` bytes at a time.
-    fn new(file: File, window: usize) -> io::Result<MappedReader> {
+    /// A reader of `file` mapping windows of `windows.0` bytes, doubling up to `windows.1`.
+    fn new(file: File, windows: (usize, usize)) -> io::Result<MappedReader> {
         Ok(MappedReader {
             len: file.metadata()?.len(),
             file,
-            window,
+            window: windows.0,
+            max_window: windows.1,
             map: None,
             start: 0,
             pos: 0,
@@ -472,6 +476,7 @@ impl BufRead for MappedReader {
         }
         if self.map.is_none() && self.start < self.len {
             let n = self.window.min((self.len - self.start) as usize);
+            self.window = (2 * self.window).min(self.max_window);
             // SAFETY: read-only and private to this reader, within the length the file had
             // when opened. A file cut shorter by another process while it is mapped would
             // end the run with SIGBUS, as for any reader of mapped files.
@@ -634,14 +639,14 @@ mod tests {
             .collect();
         let file = tempfile::NamedTempFile::new().unwrap();
         std::fs::write(file.path(), &text).unwrap();
-        for window in [100, 4096, 5000, 1 << 20] {
+        for window in [(100, 100), (10, 4096), (5000, 5000), (1 << 20, 1 << 20)] {
             let mut r = MappedReader::new(File::open(file.path()).unwrap(), window).unwrap();
             let mut lines = Vec::new();
             let mut line = Vec::new();
             while r.read_until(b'\n', &mut line).unwrap() > 0 {
                 lines.push(std::mem::take(&mut line));
             }
-            assert_eq!(lines.concat(), text, "window {window}");
+            assert_eq!(lines.concat(), text, "windows {window:?}");
             assert_eq!(lines.len(), 10_000);
             let mut all = Vec::new();
             let mut r = MappedReader::new(File::open(file.path()).unwrap(), window).unwrap();
@@ -649,7 +654,7 @@ mod tests {
             assert_eq!(all, text);
         }
         let empty = tempfile::NamedTempFile::new().unwrap();
-        let mut r = MappedReader::new(File::open(empty.path()).unwrap(), 4096).unwrap();
+        let mut r = MappedReader::new(File::open(empty.path()).unwrap(), (4096, 4096)).unwrap();
         assert!(r.fill_buf().unwrap().is_empty());
     }
 }
