@@ -9,16 +9,28 @@
 
 use crate::grid::{Grid, Window, node_index};
 use anyhow::{Context, bail};
+use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// The CSV text of one window.
 pub fn render(grid: &Grid, w: &Window) -> String {
+    // Rows are formatted in parallel blocks (formatting floats is most of the cost), then
+    // joined in order.
+    const ROWS: usize = 4096;
+    let blocks: Vec<String> = (0..grid.len().div_ceil(ROWS))
+        .into_par_iter()
+        .map(|b| render_rows(grid, w, b * ROWS..((b + 1) * ROWS).min(grid.len())))
+        .collect();
     let mut out = String::from("X,Y,vx,vy,count,solid_fraction\n");
-    for k in 0..grid.len() {
-        if !w.occupied(k) {
-            continue;
-        }
+    out.extend(blocks);
+    out
+}
+
+/// The CSV rows of the occupied nodes among `nodes`.
+fn render_rows(grid: &Grid, w: &Window, nodes: std::ops::Range<usize>) -> String {
+    let mut out = String::new();
+    for k in nodes.filter(|&k| w.occupied(k)) {
         let (ix, iy) = grid.coords(k);
         writeln!(
             out,
