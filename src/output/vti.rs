@@ -11,6 +11,7 @@
 //! `fields.h5`). The file obeys the writing rules of [`crate::output`].
 
 use super::{FieldSet, OutputError, write_bytes_atomically};
+use rayon::prelude::*;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -47,33 +48,35 @@ pub fn vti_text(set: &FieldSet) -> String {
         }
         None => s.push_str("      <PointData>\n"),
     }
-    for f in &set.fields {
+    // Arrays are encoded in parallel (base64 of megabytes), then joined in order.
+    let fields = set.fields.par_iter().map(|f| {
         let bytes: Vec<u8> = set
             .written_values(f)
             .iter()
             .flat_map(|v| v.to_le_bytes())
             .collect();
-        push_array(&mut s, "Float64", &f.name, &bytes);
-    }
-    for m in &set.masks {
+        data_array("Float64", &f.name, &bytes)
+    });
+    let masks = set.masks.par_iter().map(|m| {
         let bytes: Vec<u8> = m.valid.iter().map(|&v| u8::from(v)).collect();
-        push_array(&mut s, "UInt8", &m.name, &bytes);
-    }
+        data_array("UInt8", &m.name, &bytes)
+    });
+    let arrays: Vec<String> = fields.chain(masks).collect();
+    s.extend(arrays);
     s.push_str("      </PointData>\n      <CellData>\n      </CellData>\n");
     s.push_str("    </Piece>\n  </ImageData>\n</VTKFile>\n");
     s
 }
 
 /// One inline binary `DataArray` of `data` (already little-endian bytes).
-fn push_array(s: &mut String, ty: &str, name: &str, data: &[u8]) {
+fn data_array(ty: &str, name: &str, data: &[u8]) -> String {
     let mut stream = (data.len() as u64).to_le_bytes().to_vec();
     stream.extend_from_slice(data);
-    let _ = writeln!(
-        s,
+    format!(
         "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"1\" \
-         format=\"binary\">\n          {}\n        </DataArray>",
+         format=\"binary\">\n          {}\n        </DataArray>\n",
         base64(&stream)
-    );
+    )
 }
 
 /// Standard base64 (RFC 4648, with `=` padding).
