@@ -1,7 +1,9 @@
 //! `espm-post DUMPDIR`: plan → dumps → binned field → outputs, with a printed summary.
 
 use super::collect::{CollectSettings, Collected, collect};
-use super::post::{Choices, PostInput, SurfaceSource, forces_json, solve_windows, write_outputs};
+use super::post::{
+    Choices, PostInput, PostResult, SurfaceSource, forces_json, solve_windows, write_outputs,
+};
 use super::velocity_csv;
 use crate::atomic_write::write_atomic;
 use crate::dump::{DumpError, DumpSeries, ReadOptions};
@@ -73,7 +75,7 @@ pub struct Report {
     /// The content of `forces.json`.
     pub forces: serde_json::Value,
     /// Kinematics and kinetics of every window.
-    pub result: super::post::PostResult,
+    pub result: PostResult,
 }
 
 impl fmt::Display for Report {
@@ -146,30 +148,14 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
             .map(|w| dem_force(&collected.plough, w))
             .collect(),
     };
-    // The binned field is written while the ESPM solve runs.
-    let (written, result) = rayon::join(
+    // The binned field is written while the ESPM solve runs and writes its outputs.
+    let (written, solved) = rayon::join(
         || write_velocity(plan, &collected),
-        || solve_windows(&input, &plan.scene, plan.choices, plan.scene.espm.density),
+        || solve_and_write(plan, &series, &input, &warnings),
     );
-    let (mut outputs, result) = (written?, result?);
-    let mut forces = forces_json(&result, &input, &plan.scene, &warnings)?;
-    if plan.sensitivity {
-        let rho = result.kinetics.last().map_or(f64::NAN, |k| k.rho);
-        let base = super::post::mean_force(&result);
-        let v = super::sensitivity::variants(plan, &series, &input, base, rho);
-        outputs.extend(super::sensitivity::tornado(&plan.out, &v)?);
-        forces["sensitivity"] = serde_json::to_value(v)?;
-    }
-    if plan.plots {
-        outputs.extend(super::plots::field_maps(&plan.out, &result, &plan.scene)?);
-    }
-    outputs.extend(write_outputs(
-        &plan.out,
-        &result,
-        &forces,
-        &plan.scene,
-        plan.profile_y,
-    )?);
+    let mut outputs = written?;
+    let (result, forces, files) = solved?;
+    outputs.extend(files);
     Ok(Report {
         frames: collected.frames,
         grains: collected.grains,
@@ -188,6 +174,37 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         forces,
         result,
     })
+}
+
+/// The ESPM solve of the binned field, `forces.json` (with the sensitivity study when asked)
+/// and the field files: (result, forces, files written).
+fn solve_and_write(
+    plan: &Plan,
+    series: &DumpSeries,
+    input: &PostInput,
+    warnings: &[String],
+) -> anyhow::Result<(PostResult, serde_json::Value, Vec<PathBuf>)> {
+    let result = solve_windows(input, &plan.scene, plan.choices, plan.scene.espm.density)?;
+    let mut forces = forces_json(&result, input, &plan.scene, warnings)?;
+    let mut files = Vec::new();
+    if plan.sensitivity {
+        let rho = result.kinetics.last().map_or(f64::NAN, |k| k.rho);
+        let base = super::post::mean_force(&result);
+        let v = super::sensitivity::variants(plan, series, input, base, rho);
+        files.extend(super::sensitivity::tornado(&plan.out, &v)?);
+        forces["sensitivity"] = serde_json::to_value(v)?;
+    }
+    if plan.plots {
+        files.extend(super::plots::field_maps(&plan.out, &result, &plan.scene)?);
+    }
+    files.extend(write_outputs(
+        &plan.out,
+        &result,
+        &forces,
+        &plan.scene,
+        plan.profile_y,
+    )?);
+    Ok((result, forces, files))
 }
 
 /// The direct DEM force on the plough, Σ f over its atoms, averaged over the frames of a
