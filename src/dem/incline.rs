@@ -21,7 +21,6 @@
 
 use super::DemError;
 use super::bed::{self, rough_base};
-use super::output;
 use super::run::{RunOptions, StageStats, check_scene};
 use super::system::System;
 use crate::scene::Scene;
@@ -237,24 +236,9 @@ fn sample(
     dumpdir: &Path,
     opts: &RunOptions,
 ) -> Result<usize, DemError> {
-    let every = scene.dem.dump_every;
-    let n0 = sys.step_count();
     let bar = super::run::bar(opts, steps, "sampling");
-    let mut frames = 0;
-    loop {
-        let n = sys.step_count() - n0;
-        if n.is_multiple_of(every) {
-            output::write_dump(dumpdir, &output::frame(sys, n, scene.dem.bed_length))?;
-            frames += 1;
-            bar.set_position(n);
-        }
-        if n >= steps {
-            break;
-        }
-        sys.run(((n / every + 1) * every).min(steps) - n)?;
-    }
-    bar.finish_and_clear();
-    Ok(frames)
+    let origin = sys.step_count();
+    super::run::run_dumping(scene, sys, steps, origin, dumpdir, &bar, |_, _| Ok(()))
 }
 
 #[cfg(test)]

@@ -206,15 +206,34 @@ fn plough_stage(
     dumpdir: &Path,
     opts: &RunOptions,
 ) -> Result<usize, DemError> {
-    let every = scene.dem.dump_every;
     let bar = bar(opts, steps, "ploughing");
     let mut log = ForceLog::new();
+    let frames = run_dumping(scene, sys, steps, 0, dumpdir, &bar, |sys, n| {
+        log.push(n, sys.time(), sys.driven_force())
+    })?;
+    log.write(dumpdir)?;
+    Ok(frames)
+}
+
+/// Runs `sys` to `steps` steps past step `origin`, writing a dump frame (timestep: steps since
+/// `origin`) every `dem.dump_every` steps and at the start, calling `each(sys, n)` after each
+/// frame; returns the frames written.
+pub(crate) fn run_dumping(
+    scene: &Scene,
+    sys: &mut System,
+    steps: u64,
+    origin: u64,
+    dumpdir: &Path,
+    bar: &indicatif::ProgressBar,
+    mut each: impl FnMut(&System, u64) -> Result<(), DemError>,
+) -> Result<usize, DemError> {
+    let every = scene.dem.dump_every;
     let mut frames = 0;
     loop {
-        let n = sys.step_count();
+        let n = sys.step_count() - origin;
         if n.is_multiple_of(every) {
             output::write_dump(dumpdir, &output::frame(sys, n, scene.dem.bed_length))?;
-            log.push(n, sys.time(), sys.driven_force())?;
+            each(sys, n)?;
             frames += 1;
             bar.set_position(n);
         }
@@ -224,6 +243,5 @@ fn plough_stage(
         sys.run(((n / every + 1) * every).min(steps) - n)?;
     }
     bar.finish_and_clear();
-    log.write(dumpdir)?;
     Ok(frames)
 }
