@@ -202,7 +202,7 @@ pub fn parse_frame_wanted(
     frame: &mut Frame,
     wanted: &Wanted,
 ) -> Result<usize, ParseError> {
-    let mut asm = Assembler::new(frame, wanted.clone());
+    let mut asm = Assembler::new(frame, wanted);
     let used = asm.add_piece(bytes, first_line)?;
     let rows_line = first_line + asm.header_lines[0];
     if let Some((first, dup)) = asm.first_duplicate() {
@@ -220,9 +220,9 @@ pub fn parse_frame_wanted(
 }
 
 /// Joins the pieces of one timestep (per-processor files, or frames of per-rank files).
-#[derive(Debug, Default)]
-pub struct Assembler {
-    wanted: Wanted,
+#[derive(Debug)]
+pub struct Assembler<'w> {
+    wanted: &'w Wanted,
     pool: Vec<Vec<f64>>,
     /// The id and type buffers of the frame being refilled.
     ints: (Vec<u64>, Vec<i64>),
@@ -233,9 +233,9 @@ pub struct Assembler {
     starts: Vec<usize>,
 }
 
-impl Assembler {
+impl<'w> Assembler<'w> {
     /// Starts a frame of the `wanted` columns, taking `frame`'s buffers for reuse.
-    pub fn new(frame: &mut Frame, wanted: Wanted) -> Assembler {
+    pub fn new(frame: &mut Frame, wanted: &'w Wanted) -> Assembler<'w> {
         Assembler {
             wanted,
             ints: (
@@ -243,7 +243,10 @@ impl Assembler {
                 std::mem::take(&mut frame.kind),
             ),
             pool: recycle(frame),
-            ..Assembler::default()
+            first: None,
+            sink: Sink::default(),
+            header_lines: Vec::new(),
+            starts: Vec::new(),
         }
     }
 
@@ -253,7 +256,7 @@ impl Assembler {
         let atoms_line = first_line + header.lines - 1;
         match &self.first {
             None => {
-                let layout = Layout::new(&header.columns, &self.wanted)
+                let layout = Layout::new(&header.columns, self.wanted)
                     .map_err(|k| ParseError::new(atoms_line, k))?;
                 self.sink = Sink::new(&layout, &mut self.pool, &mut self.ints);
                 self.first = Some((header.clone(), layout));
@@ -466,18 +469,24 @@ fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<u
                     *deferred.get_mut(pending)? = (k, at);
                     pending += 1;
                 }
-                Slot::Float(k) => sink.floats[k].push(read_field(field, parse_f64)?),
-                Slot::Id => sink.id.push(read_field(field, parse_uint)?),
-                Slot::Type => sink.kind.push(read_field(field, parse_int)?),
+                _ => {
+                    let used = convert(*slot, field, sink)?;
+                    if !matches!(field.get(used), Some(b' ' | b'\t' | b'\n')) {
+                        return None;
+                    }
+                }
             }
         }
         let of_type = sink.kind.last().copied().unwrap_or(UNTYPED) == layout.row_type;
         for &(k, at) in &deferred[..pending] {
-            let v = match of_type {
-                true => read_field(&bytes[at..], parse_f64)?,
-                false => f64::NAN,
-            };
-            sink.floats[k].push(v);
+            if of_type {
+                let used = convert(Slot::Float(k), &bytes[at..], sink)?;
+                if !matches!(bytes.get(at + used), Some(b' ' | b'\t' | b'\n')) {
+                    return None;
+                }
+            } else {
+                sink.floats[k].push(f64::NAN);
+            }
         }
         let newline = tokens.next_event()?;
         if bytes[newline] != b'\n' {
@@ -491,11 +500,28 @@ fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<u
     }
 }
 
-/// The number a field starts with, when a separator follows it.
+/// Converts the number `field` starts with into `slot`'s buffer (a skipped column's is
+/// checked and dropped); the bytes it took.
 #[inline(always)]
-fn read_field<T>(field: &[u8], parse: fn(&[u8]) -> Option<(T, usize)>) -> Option<T> {
-    let (v, used) = parse(field)?;
-    matches!(field.get(used), Some(b' ' | b'\t' | b'\n')).then_some(v)
+fn convert(slot: Slot, field: &[u8], sink: &mut Sink) -> Option<usize> {
+    Some(match slot {
+        Slot::Float(k) | Slot::OfType(k) => {
+            let (v, used) = parse_f64(field)?;
+            sink.floats[k].push(v);
+            used
+        }
+        Slot::Skip => parse_f64(field)?.1,
+        Slot::Id => {
+            let (v, used) = parse_uint(field)?;
+            sink.id.push(v);
+            used
+        }
+        Slot::Type => {
+            let (v, used) = parse_int(field)?;
+            sink.kind.push(v);
+            used
+        }
+    })
 }
 
 #[inline(always)]
@@ -510,26 +536,7 @@ fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> O
         while pos < bytes.len() && is_blank(bytes[pos]) {
             pos += 1;
         }
-        let rest = bytes.get(pos..)?;
-        let used = match *slot {
-            Slot::Float(k) | Slot::OfType(k) => {
-                let (v, used) = parse_f64(rest)?;
-                sink.floats[k].push(v);
-                used
-            }
-            Slot::Skip => parse_f64(rest)?.1,
-            Slot::Id => {
-                let (v, used) = parse_uint(rest)?;
-                sink.id.push(v);
-                used
-            }
-            Slot::Type => {
-                let (v, used) = parse_int(rest)?;
-                sink.kind.push(v);
-                used
-            }
-        };
-        pos += used;
+        pos += convert(*slot, bytes.get(pos..)?, sink)?;
         if !matches!(bytes.get(pos), Some(b' ' | b'\t' | b'\r' | b'\n')) {
             return None;
         }

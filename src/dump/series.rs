@@ -181,7 +181,7 @@ impl DumpSeries {
         })?;
         TEXT.with(|text| {
             let mut text = text.borrow_mut();
-            let mut asm = Assembler::new(frame, self.wanted.clone());
+            let mut asm = Assembler::new(frame, &self.wanted);
             for p in pieces {
                 let src = &self.files[p.file];
                 let io_err = |source| DumpError::Io {
