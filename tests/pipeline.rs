@@ -98,24 +98,35 @@ fn write_lattice_dumps(dir: &Path, u0: f64, shear: f64, vc: f64) {
     }
 }
 
-#[test]
-fn a_sheared_lattice_bins_to_the_imposed_velocity_through_files() {
+/// The lattice dumps with the scene of their plough (v_c = 2).
+fn lattice_dir(u0: f64, shear: f64) -> tempfile::TempDir {
     let dumps = tempfile::tempdir().unwrap();
-    let (u0, shear, vc) = (0.5, 0.4, 2.0);
-    write_lattice_dumps(dumps.path(), u0, shear, vc);
+    write_lattice_dumps(dumps.path(), u0, shear, 2.0);
     std::fs::write(
         dumps.path().join("scene.toml"),
         "dt = 1.0e-4\n[plough]\nspeed = 2.0\ndepth = 3.0\n[espm]\ndensity = 1.0\n",
     )
     .unwrap();
+    dumps
+}
+
+/// `velocity.csv` of a successful `espm-post DUMPS`.
+fn velocity_csv_of(dumps: &Path) -> String {
     let out = tempfile::tempdir().unwrap();
     let o = espm_post(&[
-        dumps.path().to_str().unwrap(),
+        dumps.to_str().unwrap(),
         "--out",
         out.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let csv = std::fs::read_to_string(out.path().join("velocity.csv")).unwrap();
+    std::fs::read_to_string(out.path().join("velocity.csv")).unwrap()
+}
+
+#[test]
+fn a_sheared_lattice_bins_to_the_imposed_velocity_through_files() {
+    let (u0, shear, vc) = (0.5, 0.4, 2.0);
+    let dumps = lattice_dir(u0, shear);
+    let csv = velocity_csv_of(dumps.path());
     let mut nodes = 0;
     for line in csv.lines().skip(1) {
         let v: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
@@ -140,24 +151,8 @@ fn a_sheared_lattice_bins_to_the_imposed_velocity_through_files() {
 
 #[test]
 fn a_file_named_for_one_timestep_but_holding_two_is_read_in_full() {
-    let dumps = tempfile::tempdir().unwrap();
-    write_lattice_dumps(dumps.path(), 0.5, 0.4, 2.0);
-    std::fs::write(
-        dumps.path().join("scene.toml"),
-        "dt = 1.0e-4\n[plough]\nspeed = 2.0\ndepth = 3.0\n[espm]\ndensity = 1.0\n",
-    )
-    .unwrap();
-    let run = || {
-        let out = tempfile::tempdir().unwrap();
-        let o = espm_post(&[
-            dumps.path().to_str().unwrap(),
-            "--out",
-            out.path().to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", text(&o));
-        std::fs::read_to_string(out.path().join("velocity.csv")).unwrap()
-    };
-    let separate = run();
+    let dumps = lattice_dir(0.5, 0.4);
+    let separate = velocity_csv_of(dumps.path());
     // lattice.200.txt now also holds timestep 300: the header-only scan of files named by
     // their timestep is wrong about it, and the run scans every file in full instead.
     let (a, b) = (
@@ -167,7 +162,7 @@ fn a_file_named_for_one_timestep_but_holding_two_is_read_in_full() {
     let joined = std::fs::read_to_string(&a).unwrap() + &std::fs::read_to_string(&b).unwrap();
     std::fs::write(&a, joined).unwrap();
     std::fs::remove_file(&b).unwrap();
-    assert_eq!(run(), separate);
+    assert_eq!(velocity_csv_of(dumps.path()), separate);
 }
 
 #[test]
