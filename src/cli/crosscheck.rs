@@ -36,10 +36,7 @@ pub struct Args {
 /// Runs both engines, both pipelines, and the comparison.
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scene = Scene::load(&a.scene)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(scene.dem.threads))
-        .build()
-        .context("starting worker threads")?;
+    let pool = super::worker_pool(a.threads.unwrap_or(scene.dem.threads))?;
     let builtin_dir = a.out.join("builtin");
     let opts = RunOptions {
         progress: std::io::stderr().is_terminal(),

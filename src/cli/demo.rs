@@ -28,10 +28,7 @@ pub(crate) fn start_up(scene: &crate::scene::Scene) -> f64 {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let scene = demo_scene();
     let dumps = a.out.join("dumps");
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads)
-        .build()
-        .context("starting worker threads")?;
+    let pool = super::worker_pool(a.threads)?;
     let opts = RunOptions {
         progress: std::io::stderr().is_terminal(),
     };

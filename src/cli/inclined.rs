@@ -39,10 +39,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         None => incline_scene(),
     };
     let dumps = a.out.join("dumps");
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads)
-        .build()
-        .context("starting worker threads")?;
+    let pool = super::worker_pool(a.threads)?;
     let opts = RunOptions {
         progress: std::io::stderr().is_terminal(),
     };

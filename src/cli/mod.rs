@@ -65,6 +65,15 @@ pub enum Command {
 }
 
 /// Runs the command line's request.
+/// A pool of `threads` worker threads (0: one per core) for a command's parallel work.
+pub fn worker_pool(threads: usize) -> anyhow::Result<rayon::ThreadPool> {
+    use anyhow::Context;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting worker threads")
+}
+
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         None => pipeline::run(cli.pipeline),

@@ -52,10 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return run_on_engine(&scene, &args, engine);
     }
     let threads = args.threads.unwrap_or(scene.dem.threads);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("starting worker threads")?;
+    let pool = super::worker_pool(threads)?;
     let opts = RunOptions {
         progress: std::io::stderr().is_terminal(),
     };

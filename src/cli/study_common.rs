@@ -5,7 +5,6 @@ use crate::dem::RunOptions;
 use crate::scene::Scene;
 use crate::studies::StudyError;
 use crate::studies::post::Averaging;
-use anyhow::Context;
 use std::io::IsTerminal;
 
 /// Options of the DEM runs of a study.
@@ -35,10 +34,7 @@ impl RunArgs {
         &self,
         f: impl FnOnce() -> anyhow::Result<T> + Send,
     ) -> anyhow::Result<T> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.threads.unwrap_or(0))
-            .build()
-            .context("starting worker threads")?;
+        let pool = super::worker_pool(self.threads.unwrap_or(0))?;
         pool.install(f)
     }
 }
