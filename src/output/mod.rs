@@ -26,6 +26,7 @@ pub mod vti;
 use crate::atomic_write::partial_name;
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A field file's contents: node fields, their masks, and settings.
@@ -370,13 +371,18 @@ fn write_atomically(
     result
 }
 
-/// Writes `bytes` to `path` atomically (see [`write_atomically`]).
-fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+/// Writes the concatenated `parts` to `path` atomically (see [`write_atomically`]).
+fn write_bytes_atomically(path: &Path, parts: &[&[u8]]) -> Result<(), OutputError> {
     write_atomically(path, |tmp| {
-        std::fs::write(tmp, bytes).map_err(|source| OutputError::Io {
+        let io_err = |source| OutputError::Io {
             path: tmp.to_path_buf(),
             source,
-        })
+        };
+        let mut file = std::fs::File::create(tmp).map_err(io_err)?;
+        parts
+            .iter()
+            .try_for_each(|p| file.write_all(p))
+            .map_err(io_err)
     })
 }
 
@@ -450,7 +456,7 @@ mod tests {
     fn a_failed_write_leaves_the_earlier_file_and_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("f.txt");
-        write_bytes_atomically(&path, b"old").unwrap();
+        write_bytes_atomically(&path, &[b"old"]).unwrap();
         let e = write_atomically(&path, |tmp| {
             std::fs::write(tmp, b"half").unwrap();
             Err(OutputError::Duplicate("x".into()))

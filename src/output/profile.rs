@@ -17,7 +17,7 @@ pub fn write_profile(set: &FieldSet, y: f64, dir: &Path) -> Result<PathBuf, Outp
     set.check()?;
     let row = row_at(set, y)?;
     let path = dir.join(format!("profile_y{y}.csv"));
-    write_bytes_atomically(&path, profile_text(set, row).as_bytes())?;
+    write_bytes_atomically(&path, &[profile_text(set, row).as_bytes()])?;
     Ok(path)
 }
 

@@ -18,11 +18,13 @@ use std::path::Path;
 /// Writes `set` to `path` (normally `OUT/fields.vti`).
 pub fn write_vti(set: &FieldSet, path: &Path) -> Result<(), OutputError> {
     set.check()?;
-    write_bytes_atomically(path, vti_text(set).as_bytes())
+    let parts = vti_parts(set);
+    write_bytes_atomically(path, &parts.iter().map(Vec::as_slice).collect::<Vec<_>>())
 }
 
-/// The XML text of the file.
-pub fn vti_text(set: &FieldSet) -> String {
+/// The XML text of the file, in parts to be written in order: the head, one per array (they
+/// are encoded in parallel, base64 of megabytes) and the tail.
+fn vti_parts(set: &FieldSet) -> Vec<Vec<u8>> {
     let g = set.grid;
     let extent = format!(
         "0 {} 0 {} 0 0",
@@ -48,42 +50,43 @@ pub fn vti_text(set: &FieldSet) -> String {
         }
         None => s.push_str("      <PointData>\n"),
     }
-    // Arrays are encoded in parallel (base64 of megabytes), then joined in order.
     let fields = set.fields.par_iter().map(|f| {
-        let bytes: Vec<u8> = set
-            .written_values(f)
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        data_array("Float64", &f.name, &bytes)
+        let values = set.written_values(f);
+        let bytes = values.iter().flat_map(|v| v.to_le_bytes());
+        data_array("Float64", &f.name, 8 * values.len(), bytes)
     });
     let masks = set.masks.par_iter().map(|m| {
-        let bytes: Vec<u8> = m.valid.iter().map(|&v| u8::from(v)).collect();
-        data_array("UInt8", &m.name, &bytes)
+        let bytes = m.valid.iter().map(|&v| u8::from(v));
+        data_array("UInt8", &m.name, m.valid.len(), bytes)
     });
-    let arrays: Vec<String> = fields.chain(masks).collect();
-    s.extend(arrays);
-    s.push_str("      </PointData>\n      <CellData>\n      </CellData>\n");
-    s.push_str("    </Piece>\n  </ImageData>\n</VTKFile>\n");
-    s
+    let tail = "      </PointData>\n      <CellData>\n      </CellData>\n    </Piece>\n  </ImageData>\n</VTKFile>\n";
+    let mut parts = vec![s.into_bytes()];
+    parts.par_extend(fields.chain(masks));
+    parts.push(tail.as_bytes().to_vec());
+    parts
 }
 
-/// One inline binary `DataArray` of `data` (already little-endian bytes).
-fn data_array(ty: &str, name: &str, data: &[u8]) -> String {
-    let mut stream = (data.len() as u64).to_le_bytes().to_vec();
-    stream.extend_from_slice(data);
-    format!(
+/// One inline binary `DataArray` of the `len` little-endian bytes `data`.
+fn data_array(ty: &str, name: &str, len: usize, data: impl Iterator<Item = u8>) -> Vec<u8> {
+    let mut stream = Vec::with_capacity(8 + len);
+    stream.extend_from_slice(&(len as u64).to_le_bytes());
+    stream.extend(data);
+    let head = format!(
         "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"1\" \
-         format=\"binary\">\n          {}\n        </DataArray>\n",
-        base64(&stream)
-    )
+         format=\"binary\">\n          "
+    );
+    let tail = b"\n        </DataArray>\n";
+    let mut out = Vec::with_capacity(head.len() + stream.len().div_ceil(3) * 4 + tail.len());
+    out.extend_from_slice(head.as_bytes());
+    base64_into(&stream, &mut out);
+    out.extend_from_slice(tail);
+    out
 }
 
-/// Standard base64 (RFC 4648, with `=` padding).
-fn base64(bytes: &[u8]) -> String {
+/// Appends standard base64 (RFC 4648, with `=` padding) of `bytes` to `out`.
+fn base64_into(bytes: &[u8], out: &mut Vec<u8>) {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let sextet = |n: u32, i: u32| ALPHABET[((n >> (18 - 6 * i)) & 63) as usize];
-    let mut out = Vec::with_capacity(bytes.len().div_ceil(3) * 4);
     let chunks = bytes.chunks_exact(3);
     let tail = chunks.remainder();
     for c in chunks {
@@ -96,7 +99,6 @@ fn base64(bytes: &[u8]) -> String {
         let third = if tail.len() == 2 { sextet(n, 2) } else { b'=' };
         out.extend_from_slice(&[sextet(n, 0), sextet(n, 1), third, b'=']);
     }
-    String::from_utf8(out).expect("the base64 alphabet is ASCII")
 }
 
 #[cfg(test)]
@@ -114,9 +116,14 @@ mod tests {
             ("fooba", "Zm9vYmE="),
             ("foobar", "Zm9vYmFy"),
         ];
+        let base64 = |bytes: &[u8]| {
+            let mut out = b"<".to_vec();
+            base64_into(bytes, &mut out);
+            String::from_utf8(out).unwrap()
+        };
         for (plain, coded) in cases {
-            assert_eq!(base64(plain.as_bytes()), coded, "{plain:?}");
+            assert_eq!(base64(plain.as_bytes()), format!("<{coded}"), "{plain:?}");
         }
-        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "//4A");
+        assert_eq!(base64(&[0xff, 0xfe, 0x00]), "<//4A");
     }
 }

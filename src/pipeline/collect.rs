@@ -147,7 +147,14 @@ pub fn collect_with(
     }
     let time = |i: usize| src.timestep(i) as f64 * scene.dt;
     let windows = window_plan(scene, cs, time(0), time(n - 1));
-    let first = src.read(0)?;
+    let threads = rayon::current_num_threads();
+    let cap = FRAMES_PER_THREAD * threads;
+    let mut ahead = Ahead::new(cap);
+    // The first frame and a short first batch (one frame per other thread) are read together,
+    // so that binning starts early and the reads of later batches overlap it.
+    let (first, read) = rayon::join(|| src.read(0), || ahead.read(src, 1, threads.max(2).min(n)));
+    let first = first?;
+    read?;
     let depth = if ss.three_d {
         first.sim_box.length(scene.plane.normal_axis())
     } else {
@@ -163,8 +170,7 @@ pub fn collect_with(
         .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
-    let threads = rayon::current_num_threads();
-    let mut batch = Batch::new(FRAMES_PER_THREAD * threads, threads, first, &settings);
+    let mut batch = Batch::new(cap, threads, first, &settings);
     let mut plough = vec![plough_state(&batch.frames[0], &ss)?];
     let mut counts = (0u64, 0usize, 0usize);
     if !pairs_needed {
@@ -172,12 +178,7 @@ pub fn collect_with(
         counts = tally(counts, &s);
         batch.binners[0].add_pair(0, plough[0].t, &s.samples);
     }
-    let cap = batch.capacity();
-    let mut ahead = Ahead::new(cap);
     let mut start = 1;
-    if start < n {
-        ahead.read(src, start, (start + cap).min(n))?;
-    }
     while start < n {
         let end = start + ahead.len;
         batch.take_frames(&mut ahead);
@@ -269,11 +270,6 @@ impl Batch {
             binners: vec![Binner::new(settings.clone()); binners.clamp(1, capacity)],
             plough: vec![None; capacity],
         }
-    }
-
-    /// Frames per batch.
-    fn capacity(&self) -> usize {
-        self.samples.len()
     }
 
     /// Takes the frames read ahead into slots 1.., keeping the last frame of this batch in
