@@ -266,14 +266,17 @@ fn radius_of(frame: &Frame, k: usize, s: &SampleSettings) -> f64 {
 /// midpoint position and time, in the plough frame of the mean of the two tips.
 pub fn pair_samples(a: &Frame, b: &Frame, s: &SampleSettings) -> Result<Samples, SampleError> {
     let mut out = Samples::default();
-    pair_samples_into(a, b, s, &mut out)?;
+    let ploughs = (&plough_state(a, s)?, &plough_state(b, s)?);
+    pair_samples_into(a, b, ploughs, s, &mut out)?;
     Ok(out)
 }
 
-/// [`pair_samples`] into `out`, whose buffer is reused (emptied first).
+/// [`pair_samples`] into `out`, whose buffer is reused (emptied first), given the frames'
+/// [`plough_state`]s.
 pub fn pair_samples_into(
     a: &Frame,
     b: &Frame,
+    (pa, pb): (&PloughState, &PloughState),
     s: &SampleSettings,
     out: &mut Samples,
 ) -> Result<(), SampleError> {
@@ -285,7 +288,6 @@ pub fn pair_samples_into(
             b: b.timestep,
         });
     }
-    let (pa, pb) = (plough_state(a, s)?, plough_state(b, s)?);
     let dt = (b.timestep - a.timestep) as f64 * s.dt;
     let t = 0.5 * (pa.t + pb.t);
     let tip = [0.5 * (pa.tip[0] + pb.tip[0]), 0.5 * (pa.tip[1] + pb.tip[1])];
@@ -324,9 +326,13 @@ pub fn pair_samples_into(
     Ok(())
 }
 
-/// Samples of one frame from the dump's own velocity columns, at the frame's tip.
-pub fn frame_samples(f: &Frame, s: &SampleSettings) -> Result<Samples, SampleError> {
-    let state = plough_state(f, s)?;
+/// Samples of one frame from the dump's own velocity columns, at the frame's tip (`state`:
+/// its [`plough_state`]).
+pub fn frame_samples(
+    f: &Frame,
+    state: &PloughState,
+    s: &SampleSettings,
+) -> Result<Samples, SampleError> {
     IdIndex::build(f)?;
     let vel = f.vel.as_ref().ok_or(SampleError::NoVelocities {
         timestep: f.timestep,

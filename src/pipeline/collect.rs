@@ -152,7 +152,10 @@ pub fn collect_with(
     let mut ahead = Ahead::new(cap);
     // The first frame and a short first batch (one frame per other thread) are read together,
     // so that binning starts early and the reads of later batches overlap it.
-    let (first, read) = rayon::join(|| src.read(0), || ahead.read(src, 1, threads.max(2).min(n)));
+    let (first, read) = rayon::join(
+        || src.read(0),
+        || ahead.read(src, &ss, 1, threads.max(2).min(n)),
+    );
     let first = first?;
     read?;
     let depth = if ss.three_d {
@@ -170,11 +173,12 @@ pub fn collect_with(
         .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
-    let mut batch = Batch::new(cap, threads, first, &settings);
-    let mut plough = vec![plough_state(&batch.frames[0], &ss)?];
+    let first_plough = plough_state(&first, &ss)?;
+    let mut batch = Batch::new(cap, threads, first, first_plough, &settings);
+    let mut plough = vec![first_plough];
     let mut counts = (0u64, 0usize, 0usize);
     if !pairs_needed {
-        let s = frame_samples(&batch.frames[0], &ss)?;
+        let s = frame_samples(&batch.frames[0], &first_plough, &ss)?;
         counts = tally(counts, &s);
         batch.binners[0].add_pair(0, plough[0].t, &s.samples);
     }
@@ -186,12 +190,12 @@ pub fn collect_with(
         let next = (end < n).then(|| (end, (end + cap).min(n)));
         let (binned, read) = rayon::join(
             || batch.sample_and_bin(start, &ss, pairs_needed, &time),
-            || next.map_or(Ok(()), |(a, b)| ahead.read(src, a, b)),
+            || next.map_or(Ok(()), |(a, b)| ahead.read(src, &ss, a, b)),
         );
         let c = binned?;
         read?;
         counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
-        plough.extend(batch.plough[..end - start].iter().flatten());
+        plough.extend(batch.plough[1..=end - start].iter().flatten());
         bar.inc((end - start) as u64);
         start = end;
     }
@@ -220,9 +224,11 @@ pub fn collect_with(
     })
 }
 
-/// The frames of the next batch, read in parallel while the current one is binned.
+/// The frames of the next batch and their ploughs, read in parallel while the current batch
+/// is binned.
 struct Ahead {
     frames: Vec<Frame>,
+    plough: Vec<Option<PloughState>>,
     len: usize,
 }
 
@@ -230,23 +236,35 @@ impl Ahead {
     fn new(capacity: usize) -> Ahead {
         Ahead {
             frames: (0..capacity).map(|_| Frame::default()).collect(),
+            plough: vec![None; capacity],
             len: 0,
         }
     }
 
-    /// Reads frames `start..end` of `src`.
-    fn read(&mut self, src: &dyn FrameSource, start: usize, end: usize) -> anyhow::Result<()> {
+    /// Reads frames `start..end` of `src`, and finds the plough in each.
+    fn read(
+        &mut self,
+        src: &dyn FrameSource,
+        ss: &SampleSettings,
+        start: usize,
+        end: usize,
+    ) -> anyhow::Result<()> {
         self.len = end - start;
         self.frames[..self.len]
             .par_iter_mut()
+            .zip(&mut self.plough[..self.len])
             .enumerate()
-            .try_for_each(|(k, f)| src.read_into(start + k, f))
+            .try_for_each(|(k, (f, plough))| {
+                src.read_into(start + k, f)?;
+                *plough = Some(plough_state(f, ss)?);
+                Ok(())
+            })
     }
 }
 
-/// Frames read together, their samples, and the binners, buffers reused from batch to batch:
-/// slot 0 holds the frame before the batch, slots 1..=m the batch's frames; pair k joins
-/// slots k and k + 1. Frames are read in parallel; pairs are sampled and binned by one task
+/// Frames read together, their ploughs and samples, and the binners, buffers reused from
+/// batch to batch: slot 0 holds the frame before the batch, slots 1..=m the batch's frames;
+/// pair k joins slots k and k + 1. Frames are read in parallel; pairs are sampled and binned by one task
 /// per binner (pair k by binner k mod binners, one binner per thread, so each stays warm in a
 /// core's cache), in time order, and the binners are merged in a fixed order at the end: the
 /// field is the same from run to run, even in round-off.
@@ -254,21 +272,30 @@ struct Batch {
     frames: Vec<Frame>,
     /// Frames of the batch read (slots 1..=len).
     len: usize,
+    /// The plough of each frame slot.
+    plough: Vec<Option<PloughState>>,
     samples: Vec<Samples>,
     binners: Vec<Binner>,
-    plough: Vec<Option<PloughState>>,
 }
 
 impl Batch {
-    fn new(capacity: usize, binners: usize, first: Frame, settings: &BinSettings) -> Batch {
+    fn new(
+        capacity: usize,
+        binners: usize,
+        first: Frame,
+        first_plough: PloughState,
+        settings: &BinSettings,
+    ) -> Batch {
         let mut frames = vec![first];
         frames.resize_with(capacity + 1, Frame::default);
+        let mut plough = vec![Some(first_plough)];
+        plough.resize(capacity + 1, None);
         Batch {
             frames,
             len: 0,
+            plough,
             samples: (0..capacity).map(|_| Samples::default()).collect(),
             binners: vec![Binner::new(settings.clone()); binners.clamp(1, capacity)],
-            plough: vec![None; capacity],
         }
     }
 
@@ -277,12 +304,14 @@ impl Batch {
     fn take_frames(&mut self, ahead: &mut Ahead) {
         self.frames.swap(0, self.len);
         self.frames[1..].swap_with_slice(&mut ahead.frames);
+        self.plough.swap(0, self.len);
+        self.plough[1..].swap_with_slice(&mut ahead.plough);
         self.len = ahead.len;
     }
 
-    /// The plough of every frame of the batch (frame `start` first); the samples of every
-    /// pair (or frame), binned at the pair's time (`time(i)` when it has no sample). Returns
-    /// the tally (samples, long jumps, unpaired grains).
+    /// The samples of every pair (or frame) of the batch (frame `start` first), binned at the
+    /// pair's time (`time(i)` when it has no sample). Returns the tally (samples, long jumps,
+    /// unpaired grains).
     fn sample_and_bin(
         &mut self,
         start: usize,
@@ -291,24 +320,22 @@ impl Batch {
         time: &(dyn Fn(usize) -> f64 + Sync),
     ) -> anyhow::Result<(u64, usize, usize)> {
         let (frames, m, stride) = (&self.frames, self.len, self.binners.len());
-        let mut work: Vec<Vec<(usize, &mut Samples, &mut Option<PloughState>)>> =
-            (0..stride).map(|_| Vec::new()).collect();
-        let slots = self.samples.iter_mut().zip(&mut self.plough).take(m);
-        for (k, (out, plough)) in slots.enumerate() {
-            work[k % stride].push((k, out, plough));
+        let plough = |k: usize| self.plough[k].as_ref().expect("read with its frame");
+        let mut work: Vec<Vec<(usize, &mut Samples)>> = (0..stride).map(|_| Vec::new()).collect();
+        for (k, out) in self.samples.iter_mut().take(m).enumerate() {
+            work[k % stride].push((k, out));
         }
         self.binners
             .par_iter_mut()
             .zip(work)
             .map(|(binner, slots)| {
                 let mut c = (0, 0, 0);
-                for (k, out, plough) in slots {
+                for (k, out) in slots {
                     let f = &frames[k + 1];
-                    *plough = Some(plough_state(f, ss)?);
                     if pairs {
-                        pair_samples_into(&frames[k], f, ss, out)?;
+                        pair_samples_into(&frames[k], f, (plough(k), plough(k + 1)), ss, out)?;
                     } else {
-                        *out = frame_samples(f, ss)?;
+                        *out = frame_samples(f, plough(k + 1), ss)?;
                     }
                     let i = start + k;
                     let t = out.samples.first().map_or(time(i), |x| x.t);
