@@ -66,8 +66,10 @@ pub struct Report {
     pub time_span: (f64, f64),
     pub samples: u64,
     pub megabytes: f64,
-    /// Wall time of reading, pairing and binning the dumps, and of the whole run.
+    /// Wall time of reading, pairing and binning the dumps, of the ESPM solve (smoothing to
+    /// forces, without the writing of outputs), and of the whole run.
     pub collect_seconds: f64,
+    pub solve_seconds: f64,
     pub seconds: f64,
     pub skipped: Vec<String>,
     pub warnings: Vec<String>,
@@ -92,10 +94,11 @@ impl fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "read {:.1} MB in {:.2} s ({:.0} MB/s); whole run {:.2} s",
+            "read {:.1} MB in {:.3} s ({:.0} MB/s); solve {:.3} s; whole run {:.3} s",
             self.megabytes,
             self.collect_seconds,
             self.megabytes / self.collect_seconds.max(1e-9),
+            self.solve_seconds,
             self.seconds
         )?;
         for s in &self.skipped {
@@ -154,7 +157,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         || solve_and_write(plan, &series, &input, &warnings),
     );
     let mut outputs = written?;
-    let (result, forces, files) = solved?;
+    let (result, forces, files, solve_seconds) = solved?;
     outputs.extend(files);
     Ok(Report {
         frames: collected.frames,
@@ -167,6 +170,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
         samples: collected.samples,
         megabytes: series.bytes() as f64 / 1e6,
         collect_seconds,
+        solve_seconds,
         seconds: started.elapsed().as_secs_f64(),
         skipped: series.skipped().to_vec(),
         warnings,
@@ -177,14 +181,16 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
 }
 
 /// The ESPM solve of the binned field, `forces.json` (with the sensitivity study when asked)
-/// and the field files: (result, forces, files written).
+/// and the field files: (result, forces, files written, seconds of the solve).
 fn solve_and_write(
     plan: &Plan,
     series: &DumpSeries,
     input: &PostInput,
     warnings: &[String],
-) -> anyhow::Result<(PostResult, serde_json::Value, Vec<PathBuf>)> {
+) -> anyhow::Result<(PostResult, serde_json::Value, Vec<PathBuf>, f64)> {
+    let started = Instant::now();
     let result = solve_windows(input, &plan.scene, plan.choices, plan.scene.espm.density)?;
+    let seconds = started.elapsed().as_secs_f64();
     let mut forces = forces_json(&result, input, &plan.scene, warnings)?;
     let mut files = Vec::new();
     if plan.sensitivity {
@@ -204,7 +210,7 @@ fn solve_and_write(
         &plan.scene,
         plan.profile_y,
     )?);
-    Ok((result, forces, files))
+    Ok((result, forces, files, seconds))
 }
 
 /// The direct DEM force on the plough, Σ f over its atoms, averaged over the frames of a

@@ -30,21 +30,25 @@ pub fn render(grid: &Grid, w: &Window) -> String {
 /// The CSV rows of the occupied nodes among `nodes`.
 fn render_rows(grid: &Grid, w: &Window, nodes: std::ops::Range<usize>) -> String {
     let mut out = String::new();
+    let mut floats = ryu::Buffer::new();
     for k in nodes.filter(|&k| w.occupied(k)) {
         let (ix, iy) = grid.coords(k);
-        writeln!(
-            out,
-            "{},{},{},{},{},{}",
-            grid.x(ix),
-            grid.y(iy),
-            w.vx[k],
-            w.vy[k],
-            w.count[k],
-            w.solid_fraction[k]
-        )
-        .expect("writing to a String");
+        for v in [grid.x(ix), grid.y(iy), w.vx[k], w.vy[k]] {
+            push_real(&mut out, &mut floats, v);
+            out.push(',');
+        }
+        write!(out, "{},", w.count[k]).expect("writing to a String");
+        push_real(&mut out, &mut floats, w.solid_fraction[k]);
+        out.push('\n');
     }
     out
+}
+
+/// The shortest text that reads back as `v` (ryu: several times faster than `Display`, and
+/// the same digits), integral values without a trailing `.0` (`-50`, as `Display` writes them).
+fn push_real(out: &mut String, floats: &mut ryu::Buffer, v: f64) {
+    let text = floats.format(v);
+    out.push_str(text.strip_suffix(".0").unwrap_or(text));
 }
 
 /// Pools windows into one (sample-weighted means), for the steady view of a developing run.
