@@ -27,6 +27,29 @@ enum Slot {
     Skip,
 }
 
+/// What the fast reader does next in a row: convert a field, set one aside until the row's
+/// type is known ([`Slot::OfType`]), or step over consecutive unconverted fields.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Step {
+    Convert(Slot),
+    Defer(usize),
+    Skip(usize),
+}
+
+/// The steps of a row of `slots`: runs of [`Slot::Skip`] joined into one step.
+fn plan(slots: &[Slot]) -> Vec<Step> {
+    let mut steps = Vec::new();
+    for &slot in slots {
+        match (slot, steps.last_mut()) {
+            (Slot::Skip, Some(Step::Skip(n))) => *n += 1,
+            (Slot::Skip, _) => steps.push(Step::Skip(1)),
+            (Slot::OfType(k), _) => steps.push(Step::Defer(k)),
+            _ => steps.push(Step::Convert(slot)),
+        }
+    }
+    steps
+}
+
 /// The type of every atom of a dump without a `type` column.
 const UNTYPED: i64 = 1;
 
@@ -35,6 +58,8 @@ const UNTYPED: i64 = 1;
 pub struct Layout {
     names: Vec<String>,
     slots: Vec<Slot>,
+    /// The slots as the fast reader's steps.
+    steps: Vec<Step>,
     /// Name of each real-valued buffer.
     float_names: Vec<String>,
     has_type: bool,
@@ -98,6 +123,7 @@ impl Layout {
             .or_else(|| buf(Role::Diameter).map(|k| (k, true)));
         let mut layout = Layout {
             names: names.to_vec(),
+            steps: plan(&slots),
             slots,
             float_names,
             has_type: find(Role::Type).is_some(),
@@ -457,47 +483,37 @@ fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<u
     let mut deferred = [(0, 0); 3];
     for _ in 0..n {
         let mut pending = 0;
-        for slot in &layout.slots {
-            let at = tokens.next_event()?;
-            let field = &bytes[at..];
-            if field[0] == b'\n' {
-                return None;
-            }
-            match *slot {
-                Slot::Skip => {}
-                Slot::OfType(k) => {
-                    *deferred.get_mut(pending)? = (k, at);
+        for &step in &layout.steps {
+            match step {
+                Step::Skip(fields) => tokens.skip_fields(fields)?,
+                Step::Defer(k) => {
+                    *deferred.get_mut(pending)? = (k, tokens.next_field()?);
                     pending += 1;
                 }
-                _ => {
-                    let used = convert(*slot, field, sink)?;
-                    if !matches!(field.get(used), Some(b' ' | b'\t' | b'\n')) {
-                        return None;
-                    }
-                }
+                Step::Convert(slot) => convert_field(slot, bytes, tokens.next_field()?, sink)?,
             }
         }
         let of_type = sink.kind.last().copied().unwrap_or(UNTYPED) == layout.row_type;
         for &(k, at) in &deferred[..pending] {
             if of_type {
-                let used = convert(Slot::Float(k), &bytes[at..], sink)?;
-                if !matches!(bytes.get(at + used), Some(b' ' | b'\t' | b'\n')) {
-                    return None;
-                }
+                convert_field(Slot::Float(k), bytes, at, sink)?;
             } else {
                 sink.floats[k].push(f64::NAN);
             }
         }
-        let newline = tokens.next_event()?;
-        if bytes[newline] != b'\n' {
-            return None;
-        }
-        end = newline + 1;
+        end = tokens.next_newline()? + 1;
     }
     match tokens.first_stray() {
         Some(at) if at < end => None,
         _ => Some(end),
     }
+}
+
+/// [`convert`]s the field at `at`, which must end at a separator.
+#[inline(always)]
+fn convert_field(slot: Slot, bytes: &[u8], at: usize, sink: &mut Sink) -> Option<()> {
+    let used = convert(slot, &bytes[at..], sink)?;
+    matches!(bytes.get(at + used), Some(b' ' | b'\t' | b'\n')).then_some(())
 }
 
 /// Converts the number `field` starts with into `slot`'s buffer (a skipped column's is

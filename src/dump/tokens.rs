@@ -1,8 +1,8 @@
 //! Where the fields and line ends of atom rows are, found 64 bytes at a time.
 //!
 //! Rows are mostly digits; finding each field's end byte by byte costs a mispredicted loop
-//! exit per field. Instead each 64-byte block is classified at once (SSE2 on x86-64, a plain
-//! loop elsewhere) into bit masks: separators (space, tab, newline), newlines, and bytes that
+//! exit per field. Instead each 64-byte block is classified at once (AVX-512 where the CPU
+//! has it, else SSE2 on x86-64, a plain loop elsewhere) into bit masks: separators (space, tab, newline), newlines, and bytes that
 //! cannot occur in a row of numbers (anything but digits, `+ - . e E` and separators). The
 //! [`Tokens`] iterator then yields, in order, the start of every field and the position of
 //! every newline, by bit arithmetic on those masks. The row parser uses it to step over the
@@ -25,12 +25,15 @@ pub struct Tokens<'a> {
     next: usize,
     /// Start of the current block.
     base: usize,
-    /// Events of the current block not yet yielded.
+    /// Events of the current block not yet yielded, and which of its bytes are newlines.
     events: u64,
+    newlines: u64,
     /// Whether the byte before the next block is a separator (the text start counts as one).
     after_separator: bool,
     /// The first stray byte seen so far.
     first_stray: usize,
+    /// The block classifier for this CPU.
+    classify: fn(&[u8; 64]) -> Block,
 }
 
 impl<'a> Tokens<'a> {
@@ -41,21 +44,59 @@ impl<'a> Tokens<'a> {
             next: 0,
             base: 0,
             events: 0,
+            newlines: 0,
             after_separator: true,
             first_stray: usize::MAX,
+            classify: classifier(),
         }
     }
 
     /// Position of the next event: a field's first byte, or a newline (`text[i] == b'\n'`);
     /// `None` at the end of the text.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn next_event(&mut self) -> Option<usize> {
+        let bit = self.pop()?;
+        Some(self.base + bit.trailing_zeros() as usize)
+    }
+
+    /// The bit of the next event in the current block (refilled as needed), taken off the
+    /// events; `None` at the end of the text.
+    #[inline(always)]
+    fn pop(&mut self) -> Option<u64> {
         while self.events == 0 {
             self.advance()?;
         }
-        let i = self.events.trailing_zeros() as usize;
-        self.events &= self.events - 1;
-        Some(self.base + i)
+        let bit = self.events & self.events.wrapping_neg();
+        self.events ^= bit;
+        Some(bit)
+    }
+
+    /// Position of the next event when it is a field's first byte; `None` when it is a
+    /// newline or the text ends.
+    #[inline(always)]
+    pub fn next_field(&mut self) -> Option<usize> {
+        let bit = self.pop()?;
+        (bit & self.newlines == 0).then(|| self.base + bit.trailing_zeros() as usize)
+    }
+
+    /// Steps over the next `n` fields; `None` when a newline or the end of the text comes
+    /// first.
+    #[inline(always)]
+    pub fn skip_fields(&mut self, n: usize) -> Option<()> {
+        for _ in 0..n {
+            if self.pop()? & self.newlines != 0 {
+                return None;
+            }
+        }
+        Some(())
+    }
+
+    /// Position of the next event when it is a newline; `None` when it is a field or the
+    /// text ends.
+    #[inline(always)]
+    pub fn next_newline(&mut self) -> Option<usize> {
+        let bit = self.pop()?;
+        (bit & self.newlines != 0).then(|| self.base + bit.trailing_zeros() as usize)
     }
 
     /// The first byte seen that cannot be part of a row of numbers (in the blocks classified
@@ -70,15 +111,16 @@ impl<'a> Tokens<'a> {
         let start = self.next;
         let rest = self.text.get(start..).filter(|r| !r.is_empty())?;
         let block = match rest.first_chunk::<64>() {
-            Some(full) => classify(full),
+            Some(full) => (self.classify)(full),
             None => {
                 let mut padded = [b' '; 64];
                 padded[..rest.len()].copy_from_slice(rest);
-                classify(&padded)
+                (self.classify)(&padded)
             }
         };
         let field_starts = !block.separator & (block.separator << 1 | self.after_separator as u64);
         self.events = field_starts | block.newline;
+        self.newlines = block.newline;
         self.after_separator = block.separator >> 63 == 1;
         if block.stray != 0 && self.first_stray == usize::MAX {
             self.first_stray = start + block.stray.trailing_zeros() as usize;
@@ -89,16 +131,18 @@ impl<'a> Tokens<'a> {
     }
 }
 
-/// The masks of a block.
-#[inline(always)]
-fn classify(block: &[u8; 64]) -> Block {
+/// The fastest block classifier this CPU runs.
+fn classifier() -> fn(&[u8; 64]) -> Block {
     #[cfg(target_arch = "x86_64")]
     {
-        sse2::classify(block)
+        if avx512::available() {
+            return avx512::classify;
+        }
+        sse2::classify
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        classify_bytes(block)
+        classify_bytes
     }
 }
 
@@ -131,7 +175,6 @@ mod sse2 {
     };
 
     /// The masks of 64 bytes, 16 at a time.
-    #[inline(always)]
     pub(super) fn classify(block: &[u8; 64]) -> Block {
         let mut b = Block {
             separator: 0,
@@ -178,6 +221,51 @@ mod sse2 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! The 64 bytes of a block in one register: each test is one compare into a bit mask.
+    use super::Block;
+    use std::arch::x86_64::{
+        _mm512_cmpeq_epi8_mask, _mm512_cmple_epu8_mask, _mm512_loadu_si512, _mm512_or_si512,
+        _mm512_set1_epi8, _mm512_sub_epi8,
+    };
+
+    /// Whether this CPU has the AVX-512 (F and BW) instructions [`classify`] uses.
+    pub(super) fn available() -> bool {
+        is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bw")
+    }
+
+    /// The masks of 64 bytes; only handed out by [`super::classifier`] when [`available`].
+    pub(super) fn classify(block: &[u8; 64]) -> Block {
+        // SAFETY: `classifier` returns this function only when the CPU has AVX-512 F and BW.
+        unsafe { masks(block) }
+    }
+
+    #[target_feature(enable = "avx512f,avx512bw")]
+    fn masks(block: &[u8; 64]) -> Block {
+        // SAFETY: the load reads exactly the 64 bytes of `block` (unaligned loads are allowed).
+        let x = unsafe { _mm512_loadu_si512(block.as_ptr().cast()) };
+        let newline = _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b'\n' as i8));
+        let separator = newline
+            | _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b' ' as i8))
+            | _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b'\t' as i8));
+        // c - '0' ≤ 9 as unsigned bytes.
+        let d = _mm512_sub_epi8(x, _mm512_set1_epi8(b'0' as i8));
+        let digit = _mm512_cmple_epu8_mask(d, _mm512_set1_epi8(9));
+        let lower = _mm512_or_si512(x, _mm512_set1_epi8(0x20));
+        let numeric = digit
+            | _mm512_cmpeq_epi8_mask(lower, _mm512_set1_epi8(b'e' as i8))
+            | _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b'.' as i8))
+            | _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b'+' as i8))
+            | _mm512_cmpeq_epi8_mask(x, _mm512_set1_epi8(b'-' as i8));
+        Block {
+            separator,
+            newline,
+            stray: !(separator | numeric),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,7 +300,10 @@ mod tests {
                     chars[(s % chars.len() as u64) as usize]
                 };
             }
-            assert_eq!(classify(&block), classify_bytes(&block), "{block:?}");
+            let expected = classify_bytes(&block);
+            assert_eq!(classifier()(&block), expected, "{block:?}");
+            #[cfg(target_arch = "x86_64")]
+            assert_eq!(sse2::classify(&block), expected, "{block:?}");
         }
     }
 
