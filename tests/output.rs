@@ -224,33 +224,17 @@ fn xml_attr(tag: &str, name: &str) -> String {
     tag[start..start + tag[start..].find('"').unwrap()].to_string()
 }
 
-fn base64_decode(s: &str) -> Vec<u8> {
-    let value = |c: u8| -> u32 {
-        match c {
-            b'A'..=b'Z' => u32::from(c - b'A'),
-            b'a'..=b'z' => u32::from(c - b'a') + 26,
-            b'0'..=b'9' => u32::from(c - b'0') + 52,
-            b'+' => 62,
-            b'/' => 63,
-            _ => panic!("not base64: {c}"),
-        }
-    };
-    let s = s.trim().as_bytes();
-    assert_eq!(s.len() % 4, 0);
-    let mut out = Vec::new();
-    for chunk in s.chunks(4) {
-        let pad = chunk.iter().filter(|&&c| c == b'=').count();
-        let n = chunk[..4 - pad]
-            .iter()
-            .enumerate()
-            .fold(0u32, |n, (i, &c)| n | (value(c) << (18 - 6 * i)));
-        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
-    }
-    out
-}
-
-/// Parses the subset of VTK XML ImageData the writer uses, checking its structure.
-fn parse_vti(text: &str) -> Vti {
+/// Parses the subset of VTK XML ImageData the writer uses (raw appended arrays), checking
+/// its structure.
+fn parse_vti(file: &[u8]) -> Vti {
+    let marker = b"<AppendedData encoding=\"raw\">";
+    let appended = file
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .expect("no raw <AppendedData>");
+    let text = std::str::from_utf8(&file[..appended]).expect("the XML part is text");
+    let underscore = appended + file[appended..].iter().position(|&b| b == b'_').unwrap();
+    let data = &file[underscore + 1..];
     assert!(text.starts_with("<?xml version=\"1.0\"?>"));
     let tag = |name: &str| -> &str {
         let start = text
@@ -258,36 +242,38 @@ fn parse_vti(text: &str) -> Vti {
             .unwrap_or_else(|| panic!("no <{name}>"));
         &text[start..start + text[start..].find('>').unwrap()]
     };
-    let file = tag("VTKFile");
-    assert_eq!(xml_attr(file, "type"), "ImageData");
-    assert_eq!(xml_attr(file, "byte_order"), "LittleEndian");
-    assert_eq!(xml_attr(file, "header_type"), "UInt64");
+    let vtk = tag("VTKFile");
+    assert_eq!(xml_attr(vtk, "type"), "ImageData");
+    assert_eq!(xml_attr(vtk, "byte_order"), "LittleEndian");
+    assert_eq!(xml_attr(vtk, "header_type"), "UInt64");
     let image = tag("ImageData");
     assert_eq!(
         xml_attr(tag("Piece"), "Extent"),
         xml_attr(image, "WholeExtent")
     );
     let mut arrays = Vec::new();
+    let mut end = 0;
     let mut rest = text;
     while let Some(start) = rest.find("<DataArray ") {
-        let open_end = start + rest[start..].find('>').unwrap();
+        let open_end = start + rest[start..].find("/>").unwrap();
         let open = &rest[start..open_end];
-        let close = open_end + rest[open_end..].find("</DataArray>").unwrap();
-        assert_eq!(xml_attr(open, "format"), "binary");
+        assert_eq!(xml_attr(open, "format"), "appended");
         assert_eq!(xml_attr(open, "NumberOfComponents"), "1");
-        let stream = base64_decode(&rest[open_end + 1..close]);
-        let count = u64::from_le_bytes(stream[..8].try_into().unwrap()) as usize;
-        assert_eq!(count, stream.len() - 8, "header byte count");
+        let offset: usize = xml_attr(open, "offset").parse().unwrap();
+        assert_eq!(offset, end, "arrays follow each other");
+        let count = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
+        end = offset + 8 + count;
         arrays.push((
             xml_attr(open, "Name"),
             xml_attr(open, "type"),
-            stream[8..].to_vec(),
+            data[offset + 8..end].to_vec(),
         ));
-        rest = &rest[close..];
+        rest = &rest[open_end..];
     }
-    for closing in ["</PointData>", "</Piece>", "</ImageData>", "</VTKFile>"] {
+    for closing in ["</PointData>", "</Piece>", "</ImageData>"] {
         assert!(text.contains(closing), "{closing} missing");
     }
+    assert_eq!(&data[end..], b"\n  </AppendedData>\n</VTKFile>\n");
     Vti {
         whole_extent: xml_attr(image, "WholeExtent"),
         origin: xml_attr(image, "Origin"),
@@ -302,7 +288,7 @@ fn fields_vti_parses_back_to_the_same_grid_and_values() {
     let path = dir.path().join("fields.vti");
     let set = field_set();
     write_vti(&set, &path).unwrap();
-    let vti = parse_vti(&std::fs::read_to_string(&path).unwrap());
+    let vti = parse_vti(&std::fs::read(&path).unwrap());
     assert_eq!(vti.whole_extent, "0 6 0 3 0 0");
     assert_eq!(vti.origin, "-1.5 -0.5 0");
     assert_eq!(vti.spacing, "0.5 0.5 0.5");
