@@ -421,16 +421,31 @@ fn read_head(path: &Path) -> io::Result<Vec<u8>> {
 /// A buffered reader of a file's text, decompressing gzip (by magic bytes); and whether
 /// it is gzip.
 fn open_text(path: &Path) -> io::Result<(bool, Box<dyn BufRead>)> {
+    let (gzip, f) = open_sniffed(path)?;
+    Ok((gzip, text_reader(gzip, f)?))
+}
+
+/// A buffered reader of the text of `f`, opened at its start.
+fn text_reader(gzip: bool, f: File) -> io::Result<Box<dyn BufRead>> {
+    if gzip {
+        Ok(Box::new(gz_reader(f)))
+    } else {
+        Ok(Box::new(MappedReader::new(f, MAP_WINDOWS)?))
+    }
+}
+
+/// A file opened at its start, and whether it is gzip (by its magic bytes).
+fn open_sniffed(path: &Path) -> io::Result<(bool, File)> {
     let mut f = File::open(path)?;
     let mut magic = [0u8; 2];
     let n = f.read(&mut magic)?;
     f.seek(SeekFrom::Start(0))?;
-    if n == 2 && magic == [0x1f, 0x8b] {
-        Ok((true, Box::new(gz_reader(f))))
-    } else {
-        Ok((false, Box::new(MappedReader::new(f, MAP_WINDOWS)?)))
-    }
+    Ok((n == 2 && magic == [0x1f, 0x8b], f))
 }
+
+/// Bytes read at a time for a header-only scan: a header is a few hundred bytes, and a small
+/// read costs less than mapping the file.
+const HEADER_READ: usize = 4 << 10;
 
 /// Bytes of a plain file mapped at once by [`MappedReader`]: the first window is small (a
 /// header read touches no more), each next one twice as long, up to the last.
@@ -555,9 +570,10 @@ fn scan_file(path: &Path, first_only: bool) -> Result<(bool, StreamScan), DumpEr
         super::scan::ScanError::Parse(p) => parse_error(path, p),
         super::scan::ScanError::Io(e) => io_err(e),
     };
-    let (gzip, reader) = open_text(path).map_err(io_err)?;
+    let (gzip, file) = open_sniffed(path).map_err(io_err)?;
     if first_only && !gzip {
-        let len = std::fs::metadata(path).map_err(io_err)?.len();
+        let len = file.metadata().map_err(io_err)?.len();
+        let reader = BufReader::with_capacity(HEADER_READ, file);
         let s = scan_first(reader, len).map_err(scan_err)?;
         if s.frames
             .first()
@@ -567,7 +583,7 @@ fn scan_file(path: &Path, first_only: bool) -> Result<(bool, StreamScan), DumpEr
         }
         return scan_file(path, false);
     }
-    let mut s = scan(reader).map_err(scan_err)?;
+    let mut s = scan(text_reader(gzip, file).map_err(io_err)?).map_err(scan_err)?;
     if s.frames.is_empty() && s.truncated.is_none() {
         let kind = super::error::ParseErrorKind::TruncatedHeader;
         s.truncated = Some((ParseError { line: 1, kind }, None));
