@@ -264,10 +264,10 @@ impl Ahead {
 
 /// Frames read together, their ploughs and samples, and the binners, buffers reused from
 /// batch to batch: slot 0 holds the frame before the batch, slots 1..=m the batch's frames;
-/// pair k joins slots k and k + 1. Frames are read in parallel; pairs are sampled and binned by one task
-/// per binner (pair k by binner k mod binners, one binner per thread, so each stays warm in a
-/// core's cache), in time order, and the binners are merged in a fixed order at the end: the
-/// field is the same from run to run, even in round-off.
+/// pair k joins slots k and k + 1. Frames are read in parallel; pairs are sampled and binned
+/// by one task per binner (pair k by binner k mod binners, one binner per thread, so each
+/// stays warm in a core's cache), in time order, and the binners are merged in a fixed order
+/// at the end: the field is the same from run to run, even in round-off.
 struct Batch {
     frames: Vec<Frame>,
     /// Frames of the batch read (slots 1..=len).

@@ -44,8 +44,9 @@ fn render_rows(grid: &Grid, w: &Window, nodes: std::ops::Range<usize>) -> String
     out
 }
 
-/// The shortest text that reads back as `v` (ryu: several times faster than `Display`, and
-/// the same digits), integral values without a trailing `.0` (`-50`, as `Display` writes them).
+/// The shortest text that reads back as `v` (ryu: the digits `Display` writes, several times
+/// faster; values below 1e-5 or from 1e16 on in exponent form), integral values without a
+/// trailing `.0` (`-50`, as `Display` writes them).
 fn push_real(out: &mut String, floats: &mut ryu::Buffer, v: f64) {
     let text = floats.format(v);
     out.push_str(text.strip_suffix(".0").unwrap_or(text));
