@@ -2,8 +2,9 @@
 //!
 //! Rows are mostly digits; finding each field's end byte by byte costs a mispredicted loop
 //! exit per field. Instead each 64-byte block is classified at once (AVX-512 where the CPU
-//! has it, else SSE2 on x86-64, a plain loop elsewhere) into bit masks: separators (space, tab, newline), newlines, and bytes that
-//! cannot occur in a row of numbers (anything but digits, `+ - . e E` and separators). The
+//! has it, else SSE2 on x86-64, a plain loop elsewhere) into bit masks: separators (space,
+//! tab, newline), newlines, and bytes that cannot occur in a row of numbers (anything but
+//! digits, `+ - . e E` and separators). The
 //! [`Tokens`] iterator then yields, in order, the start of every field and the position of
 //! every newline, by bit arithmetic on those masks. The row parser uses it to step over the
 //! columns a run does not need without looking at their bytes, and to convert only the
@@ -318,6 +319,29 @@ mod tests {
         let odd = b" 1  22\n\n333 4444 55555 666666 7777777 88888888 999999999 1111111111 x";
         assert_eq!(all_events(odd), events_by_bytes(odd));
         assert!(all_events(b"").is_empty());
+    }
+
+    #[test]
+    fn fields_and_newlines_are_told_apart_across_blocks() {
+        // Rows of three fields, 25 bytes each: the third row crosses the first block's end.
+        let row = "123456789 -0.25 7.5e-05\t\n";
+        let mut text = row.repeat(3);
+        text.push_str("1 2\n");
+        let mut t = Tokens::new(text.as_bytes());
+        for r in 0..3 {
+            assert_eq!(t.next_field(), Some(25 * r));
+            assert_eq!(t.skip_fields(2), Some(()));
+            assert_eq!(t.next_newline(), Some(25 * r + 24));
+        }
+        // A short row: the third field is its newline.
+        assert_eq!(t.next_field(), Some(75));
+        assert_eq!(t.skip_fields(2), None);
+        let mut t = Tokens::new(b"1 2\n3");
+        assert_eq!(t.next_newline(), None, "a field is not a newline");
+        assert_eq!(t.next_field(), Some(2));
+        assert_eq!(t.next_field(), None, "a newline is not a field");
+        assert_eq!(t.next_field(), Some(4));
+        assert_eq!(t.next_field(), None, "the end of the text");
     }
 
     #[test]
