@@ -12,7 +12,7 @@ use crate::kinetics::surface::SolidFraction;
 use crate::kinetics::{KineticsInput, KineticsResult, SurfaceInput, solve};
 use crate::output::FieldSet;
 use crate::scene::Scene;
-use crate::smooth::grid::smooth_field;
+use crate::smooth::grid::smooth_fields;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -68,15 +68,19 @@ pub fn velocity_fields(field: &BinnedField, scene: &Scene) -> anyhow::Result<Vec
         .enumerate()
         .map(|(n, w)| {
             let valid: Vec<bool> = (0..g.len()).map(|k| w.occupied(k) && ahead[k]).collect();
-            let smooth = |f: &[f64], what: &str| {
-                smooth_field(g, f, &valid, spar)
-                    .with_context(|| format!("smoothing {what} of window {n}"))
-            };
+            // vx and vy share each run's fit set-up (same nodes, same mask).
+            let [vx, vy]: [Vec<f64>; 2] = smooth_fields(g, &[&w.vx, &w.vy], &valid, spar)
+                .map_err(|(k, e)| {
+                    anyhow::Error::from(e)
+                        .context(format!("smoothing {} of window {n}", ["vx", "vy"][k]))
+                })?
+                .try_into()
+                .expect("two fields in, two out");
             Ok(VelocityField {
                 grid: *g,
                 t: w.t_mid,
-                vx: smooth(&w.vx, "vx")?,
-                vy: smooth(&w.vy, "vy")?,
+                vx,
+                vy,
                 valid,
             })
         })

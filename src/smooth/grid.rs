@@ -26,43 +26,71 @@ pub fn smooth_field(
     valid: &[bool],
     spar: Option<f64>,
 ) -> Result<Vec<f64>, SplineError> {
-    for (what, found) in [("field", f.len()), ("mask", valid.len())] {
-        if found != grid.len() {
-            return Err(SplineError::GridSize {
-                what,
-                expected: grid.len(),
-                found,
-            });
-        }
-    }
-    let Some(spar) = spar else {
-        return Ok(f.to_vec());
+    let mut out = smooth_fields(grid, &[f], valid, spar).map_err(|(_, e)| e)?;
+    Ok(out.pop().expect("one field in, one out"))
+}
+
+/// [`smooth_field`] of several fields on one mask: each is bit for bit what
+/// [`smooth_field`] gives for it, but a run's fit is set up once for all of them (its knots,
+/// X'WX, Σ, λ and factorisation depend on the nodes alone). An error comes with the index of
+/// the field it is about.
+pub fn smooth_fields(
+    grid: &Grid,
+    fields: &[&[f64]],
+    valid: &[bool],
+    spar: Option<f64>,
+) -> Result<Vec<Vec<f64>>, (usize, SplineError)> {
+    let size = |what, found| SplineError::GridSize {
+        what,
+        expected: grid.len(),
+        found,
     };
-    let (nx, ny) = (grid.nx, grid.ny);
-    let mut out = f.to_vec();
-    if nx == 0 || ny == 0 {
-        return Ok(out);
+    if let Some(k) = fields.iter().position(|f| f.len() != grid.len()) {
+        return Err((k, size("field", fields[k].len())));
     }
+    if valid.len() != grid.len() {
+        return Err((0, size("mask", valid.len())));
+    }
+    let mut out: Vec<Vec<f64>> = fields.iter().map(|f| f.to_vec()).collect();
+    let (nx, ny) = (grid.nx, grid.ny);
+    let Some(spar) = spar.filter(|_| nx > 0 && ny > 0) else {
+        return Ok(out);
+    };
     let xs: Vec<f64> = (0..nx).map(|ix| grid.x(ix)).collect();
     let ys: Vec<f64> = (0..ny).map(|iy| grid.y(iy)).collect();
-    out.par_chunks_mut(nx)
-        .zip(valid.par_chunks(nx))
-        .enumerate()
-        .try_for_each(|(iy, (row, ok))| {
-            smooth_line(row, ok, &xs, spar).map_err(|e| e.at(Axis::Row, iy))
-        })?;
-    let columns: Vec<Vec<f64>> = (0..nx)
+    let rows: Vec<Vec<Vec<f64>>> = (0..ny)
+        .into_par_iter()
+        .map(|iy| {
+            let nodes = iy * nx..(iy + 1) * nx;
+            let mut lines: Vec<Vec<f64>> = out.iter().map(|f| f[nodes.clone()].to_vec()).collect();
+            smooth_lines(&mut lines, &valid[nodes], &xs, spar)
+                .map_err(|(k, e)| (k, e.at(Axis::Row, iy)))?;
+            Ok(lines)
+        })
+        .collect::<Result<_, _>>()?;
+    for (iy, lines) in rows.iter().enumerate() {
+        for (f, line) in out.iter_mut().zip(lines) {
+            f[iy * nx..(iy + 1) * nx].copy_from_slice(line);
+        }
+    }
+    let columns: Vec<Vec<Vec<f64>>> = (0..nx)
         .into_par_iter()
         .map(|ix| {
-            let mut column: Vec<f64> = (0..ny).map(|iy| out[iy * nx + ix]).collect();
+            let mut lines: Vec<Vec<f64>> = out
+                .iter()
+                .map(|f| (0..ny).map(|iy| f[iy * nx + ix]).collect())
+                .collect();
             let ok: Vec<bool> = (0..ny).map(|iy| valid[iy * nx + ix]).collect();
-            smooth_line(&mut column, &ok, &ys, spar).map_err(|e| e.at(Axis::Column, ix))?;
-            Ok(column)
+            smooth_lines(&mut lines, &ok, &ys, spar)
+                .map_err(|(k, e)| (k, e.at(Axis::Column, ix)))?;
+            Ok(lines)
         })
-        .collect::<Result<_, SplineError>>()?;
-    for (ix, column) in columns.iter().enumerate() {
-        for (iy, &v) in column.iter().enumerate() {
-            out[iy * nx + ix] = v;
+        .collect::<Result<_, _>>()?;
+    for (ix, lines) in columns.iter().enumerate() {
+        for (f, column) in out.iter_mut().zip(lines) {
+            for (iy, &v) in column.iter().enumerate() {
+                f[iy * nx + ix] = v;
+            }
         }
     }
     Ok(out)
@@ -87,33 +115,37 @@ impl RunError {
     }
 }
 
-/// Smooths one line in place: each run of at least [`MIN_RUN`] valid nodes is replaced by its
-/// fitted values, fitted on the node coordinates `coord`.
-fn smooth_line(
-    values: &mut [f64],
+/// Smooths lines in place, all on the nodes `coord` with one mask: each run of at least
+/// [`MIN_RUN`] valid nodes is replaced by its fitted values; an error comes with the index of
+/// the line it is about.
+fn smooth_lines(
+    lines: &mut [Vec<f64>],
     valid: &[bool],
     coord: &[f64],
     spar: f64,
-) -> Result<(), RunError> {
+) -> Result<(), (usize, RunError)> {
     for (start, end) in runs(valid) {
         if end - start < MIN_RUN {
             continue;
         }
-        let fail = |source| RunError { start, end, source };
-        let (fitted, warning) =
-            SmoothingSpline::fitted_values(&coord[start..end], &values[start..end], spar)
-                .map_err(fail)?;
-        if let Some(SplineWarning::SparTooLarge { spar, pivot }) = warning {
-            return Err(fail(SplineError::SparTooLarge { spar, pivot }));
+        let fail = |k, source| (k, RunError { start, end, source });
+        let ys: Vec<&[f64]> = lines.iter().map(|l| &l[start..end]).collect();
+        let fits = SmoothingSpline::fitted_values_each(&coord[start..end], &ys, spar)
+            .map_err(|(k, e)| fail(k, e))?;
+        for (k, (fitted, warning)) in fits.into_iter().enumerate() {
+            if let Some(SplineWarning::SparTooLarge { spar, pivot }) = warning {
+                return Err(fail(k, SplineError::SparTooLarge { spar, pivot }));
+            }
+            if fitted.len() != end - start {
+                // Node coordinates closer than R's tie tolerance were pooled (h tiny against |X|).
+                let tied = SplineError::TiedNodes {
+                    distinct: fitted.len(),
+                    nodes: end - start,
+                };
+                return Err(fail(k, tied));
+            }
+            lines[k][start..end].copy_from_slice(&fitted);
         }
-        if fitted.len() != end - start {
-            // Node coordinates closer than R's tie tolerance were pooled (h tiny against |X|).
-            return Err(fail(SplineError::TiedNodes {
-                distinct: fitted.len(),
-                nodes: end - start,
-            }));
-        }
-        values[start..end].copy_from_slice(&fitted);
     }
     Ok(())
 }
@@ -228,6 +260,28 @@ mod tests {
                 "node {k}: {o} vs {v}"
             );
         }
+    }
+
+    #[test]
+    fn fields_smoothed_together_are_each_smoothed_alone_bit_for_bit() {
+        let g = grid(30, 9);
+        let f: Vec<f64> = (0..g.len()).map(wiggle).collect();
+        let h: Vec<f64> = (0..g.len()).map(|k| wiggle(3 * k + 1) - 0.5).collect();
+        let mut valid = vec![true; g.len()];
+        for k in [4, 40, 41, 100, 171, 200] {
+            valid[k] = false;
+        }
+        let both = smooth_fields(&g, &[&f, &h], &valid, Some(0.6)).unwrap();
+        for (alone, together) in [&f, &h].iter().zip(&both) {
+            let alone = smooth_field(&g, alone, &valid, Some(0.6)).unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&alone), bits(together));
+        }
+        let mut bad = h.clone();
+        bad[65] = f64::NAN;
+        let (k, err) = smooth_fields(&g, &[&f, &bad], &valid, Some(0.6)).unwrap_err();
+        assert_eq!(k, 1, "the error is about the second field: {err}");
+        assert!(matches!(err, SplineError::Run { line: 2, .. }), "{err}");
     }
 
     #[test]

@@ -34,6 +34,9 @@ pub struct SmoothingSpline {
     warning: Option<SplineWarning>,
 }
 
+/// Fitted values at the sorted distinct x, and R's warning if any.
+pub(crate) type Fitted = (Vec<f64>, Option<SplineWarning>);
+
 /// Four diagonals of a symmetric band matrix: `diag[k][i]` is element (i, i + k).
 type Diagonals = [Vec<f64>; ORDER];
 
@@ -55,15 +58,40 @@ impl SmoothingSpline {
         Self::fit_with(x, y, w, spar, all_knots, true)
     }
 
-    /// R's fitted values (at the sorted distinct x) of an unweighted fit with default knots,
-    /// and R's warning if any; the leverages are not computed. This is the grid's path.
-    pub(crate) fn fitted_values(
+    /// R's fitted values (at the sorted distinct x) of unweighted fits with default knots of
+    /// each of `ys` on the same `x`, with R's warning for each; the leverages are not computed.
+    /// This is the grid's path. Each fit is bit for bit that of [`Self::fit`], but the knots,
+    /// X'WX, Σ, λ and the factorisation, which depend on x alone, are computed once. An error
+    /// comes with the index of the y it is about.
+    pub(crate) fn fitted_values_each(
         x: &[f64],
-        y: &[f64],
+        ys: &[&[f64]],
         spar: f64,
-    ) -> Result<(Vec<f64>, Option<SplineWarning>), SplineError> {
-        let fit = Self::fit_with(x, y, None, spar, false, false)?;
-        Ok((fit.fitted, fit.warning))
+    ) -> Result<Vec<Fitted>, (usize, SplineError)> {
+        if !spar.is_finite() {
+            return Err((0, SplineError::BadSpar { spar }));
+        }
+        let pooled = ys
+            .iter()
+            .enumerate()
+            .map(|(k, y)| {
+                pool::check(x, y, None)
+                    .and_then(|_| pool::pool(x, y, None))
+                    .map_err(|e| (k, e))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let Some(first) = pooled.first() else {
+            return Ok(Vec::new());
+        };
+        let design = Design::new(first, spar, false);
+        ys.iter()
+            .zip(&pooled)
+            .enumerate()
+            .map(|(k, (y, data))| {
+                let fit = design.fit(&data.ybar, y, false).map_err(|e| (k, e))?;
+                Ok((fit.fitted, fit.warning))
+            })
+            .collect()
     }
 
     /// The fit, with or without the leverages and df.
@@ -80,62 +108,7 @@ impl SmoothingSpline {
         }
         let w = pool::check(x, y, w)?;
         let data = pool::pool(x, y, w.as_deref())?;
-        let nx = data.ux.len();
-        let (xmin, range) = (data.ux[0], data.ux[nx - 1] - data.ux[0]);
-        let xbar: Vec<f64> = data.ux.iter().map(|u| (u - xmin) / range).collect();
-        let nknots = if all_knots { nx } else { knot_count(nx) };
-        let knots = knot_vector(&xbar, nknots);
-        // R's sbart works with sqrt(w) and squares it again.
-        let ws2: Vec<f64> = data
-            .wbar
-            .iter()
-            .map(|&w| if w > 0.0 { w.sqrt() } else { w })
-            .map(|s| s * s)
-            .collect();
-        let system = System::assemble(&knots, &xbar, &data, &ws2);
-        let lambda = system.ratio * 16f64.powf(spar * 6.0 - 2.0);
-        let spline = SmoothingSpline {
-            ux: data.ux.clone(),
-            fitted: vec![],
-            leverages: vec![],
-            knots,
-            coef: vec![],
-            xmin,
-            range,
-            ratio: system.ratio,
-            lambda,
-            df: 0.0,
-            warning: None,
-        };
-        match system.matrix(lambda).factor() {
-            Ok(r) => Ok(spline.solved(&r, system, &xbar, &ws2, with_leverages)),
-            Err(pivot) if spar < 0.5 => Err(SplineError::NotPositiveDefinite { spar, pivot }),
-            Err(pivot) => Ok(spline.mean_fallback(pool::mean(y), spar, pivot)),
-        }
-    }
-
-    /// Completes the fit from the Cholesky factor `r` of the system and its right-hand side.
-    fn solved(
-        mut self,
-        r: &Band,
-        system: System,
-        xbar: &[f64],
-        ws2: &[f64],
-        with_leverages: bool,
-    ) -> Self {
-        let mut coef = system.xwy;
-        r.solve(&mut coef);
-        self.fitted = xbar
-            .iter()
-            .zip(&system.basis)
-            .map(|(&s, &(l, _))| bspline::evaluate_in(&self.knots, &coef, l, s, 0))
-            .collect();
-        self.coef = coef;
-        if with_leverages {
-            self.leverages = leverages(r, &self.knots, xbar, &system.basis, ws2);
-            self.df = self.leverages.iter().sum();
-        }
-        self
+        Design::new(&data, spar, all_knots).fit(&data.ybar, y, with_leverages)
     }
 
     /// R's answer when the system cannot be factored at `spar >= 0.5`: the mean of y, df = 1.
@@ -283,45 +256,122 @@ fn knot_vector(xbar: &[f64], nknots: usize) -> Vec<f64> {
     knots
 }
 
-/// The pieces of the penalised least-squares system that do not depend on λ.
-struct System {
+/// Everything of a fit that depends on the distinct x and their weights alone (not on y):
+/// R's knots, the basis at each point, X'WX (R's `stxwx`), Σ (R's `sgram`), the trace ratio
+/// and λ (R's `sbart`), and the Cholesky factor of X'WX + λΣ (or the pivot where it failed).
+struct Design {
+    ux: Vec<f64>,
+    xbar: Vec<f64>,
+    xmin: f64,
+    range: f64,
+    knots: Vec<f64>,
+    ws2: Vec<f64>,
     /// Knot interval and basis values at each distinct point.
     basis: Vec<(usize, [f64; ORDER])>,
-    xtwx: Diagonals,
-    gram: Diagonals,
-    xwy: Vec<f64>,
     ratio: f64,
+    lambda: f64,
+    spar: f64,
+    factor: Result<Band, usize>,
 }
 
-impl System {
-    /// X'WX, X'Wy (R's `stxwx`), Σ (R's `sgram`) and the trace ratio (R's `sbart`).
-    fn assemble(knots: &[f64], xbar: &[f64], data: &Pooled, ws2: &[f64]) -> System {
+impl Design {
+    /// The design of pooled `data` (its y is not used).
+    fn new(data: &Pooled, spar: f64, all_knots: bool) -> Design {
+        let nx = data.ux.len();
+        let (xmin, range) = (data.ux[0], data.ux[nx - 1] - data.ux[0]);
+        let xbar: Vec<f64> = data.ux.iter().map(|u| (u - xmin) / range).collect();
+        let nknots = if all_knots { nx } else { knot_count(nx) };
+        let knots = knot_vector(&xbar, nknots);
+        // R's sbart works with sqrt(w) and squares it again.
+        let ws2: Vec<f64> = data
+            .wbar
+            .iter()
+            .map(|&w| if w > 0.0 { w.sqrt() } else { w })
+            .map(|s| s * s)
+            .collect();
         let nk = knots.len() - ORDER;
         let basis: Vec<_> = xbar
             .iter()
             .map(|&x| {
-                let l = bspline::interval(knots, nk, x);
-                (l, bspline::values(knots, l, x))
+                let l = bspline::interval(&knots, nk, x);
+                (l, bspline::values(&knots, l, x))
             })
             .collect();
-        let (xtwx, xwy) = cross_products(nk, &basis, &data.ybar, ws2);
-        let gram = penalty_gram(knots);
+        let xtwx = cross_products(nk, &basis, &ws2);
+        let gram = penalty_gram(&knots);
         let part = 2..nk - 3;
         let ratio = xtwx[0][part.clone()].iter().sum::<f64>() / gram[0][part].iter().sum::<f64>();
-        System {
+        let lambda = ratio * 16f64.powf(spar * 6.0 - 2.0);
+        let factor = Band::from_fn(nk, |j, k| xtwx[k][j - k] + lambda * gram[k][j - k]).factor();
+        Design {
+            ux: data.ux.clone(),
+            xbar,
+            xmin,
+            range,
+            knots,
+            ws2,
             basis,
-            xtwx,
-            gram,
-            xwy,
             ratio,
+            lambda,
+            spar,
+            factor,
         }
     }
 
-    /// The band matrix X'WX + λΣ.
-    fn matrix(&self, lambda: f64) -> Band {
-        Band::from_fn(self.xwy.len(), |j, k| {
-            self.xtwx[k][j - k] + lambda * self.gram[k][j - k]
-        })
+    /// The fit of the pooled responses `ybar` (of the raw `y`, whose mean R returns when the
+    /// system cannot be factored at `spar >= 0.5`).
+    fn fit(
+        &self,
+        ybar: &[f64],
+        y: &[f64],
+        with_leverages: bool,
+    ) -> Result<SmoothingSpline, SplineError> {
+        let spline = SmoothingSpline {
+            ux: self.ux.clone(),
+            fitted: vec![],
+            leverages: vec![],
+            knots: self.knots.clone(),
+            coef: vec![],
+            xmin: self.xmin,
+            range: self.range,
+            ratio: self.ratio,
+            lambda: self.lambda,
+            df: 0.0,
+            warning: None,
+        };
+        let spar = self.spar;
+        match &self.factor {
+            Ok(r) => Ok(self.solved(spline, r, ybar, with_leverages)),
+            Err(pivot) if spar < 0.5 => Err(SplineError::NotPositiveDefinite {
+                spar,
+                pivot: *pivot,
+            }),
+            Err(pivot) => Ok(spline.mean_fallback(pool::mean(y), spar, *pivot)),
+        }
+    }
+
+    /// Completes `spline` from the Cholesky factor `r` and the right-hand side X'Wy of `ybar`.
+    fn solved(
+        &self,
+        mut spline: SmoothingSpline,
+        r: &Band,
+        ybar: &[f64],
+        with_leverages: bool,
+    ) -> SmoothingSpline {
+        let mut coef = right_hand_side(self.knots.len() - ORDER, &self.basis, ybar, &self.ws2);
+        r.solve(&mut coef);
+        spline.fitted = self
+            .xbar
+            .iter()
+            .zip(&self.basis)
+            .map(|(&s, &(l, _))| bspline::evaluate_in(&self.knots, &coef, l, s, 0))
+            .collect();
+        spline.coef = coef;
+        if with_leverages {
+            spline.leverages = leverages(r, &self.knots, &self.xbar, &self.basis, &self.ws2);
+            spline.df = spline.leverages.iter().sum();
+        }
+        spline
     }
 }
 
@@ -329,27 +379,37 @@ fn zero_diagonals(nk: usize) -> Diagonals {
     std::array::from_fn(|_| vec![0.0; nk])
 }
 
-/// X'WX (four diagonals) and X'Wy over the distinct points from their basis values, weights
-/// `ws2` (R's `stxwx`).
-fn cross_products(
-    nk: usize,
-    basis: &[(usize, [f64; ORDER])],
-    ybar: &[f64],
-    ws2: &[f64],
-) -> (Diagonals, Vec<f64>) {
+/// X'WX (four diagonals) over the distinct points from their basis values, weights `ws2`
+/// (R's `stxwx`).
+fn cross_products(nk: usize, basis: &[(usize, [f64; ORDER])], ws2: &[f64]) -> Diagonals {
     let mut hs = zero_diagonals(nk);
-    let mut xwy = vec![0.0; nk];
-    for ((&(l, v), &z), &w2) in basis.iter().zip(ybar).zip(ws2) {
+    for (&(l, v), &w2) in basis.iter().zip(ws2) {
         let j0 = l + 1 - ORDER;
         for i in 0..ORDER {
-            xwy[j0 + i] += w2 * z * v[i];
             hs[0][j0 + i] += w2 * (v[i] * v[i]);
             for k in 1..ORDER - i {
                 hs[k][j0 + i] += w2 * v[i] * v[i + k];
             }
         }
     }
-    (hs, xwy)
+    hs
+}
+
+/// X'Wy over the distinct points (the rest of R's `stxwx`).
+fn right_hand_side(
+    nk: usize,
+    basis: &[(usize, [f64; ORDER])],
+    ybar: &[f64],
+    ws2: &[f64],
+) -> Vec<f64> {
+    let mut xwy = vec![0.0; nk];
+    for ((&(l, v), &z), &w2) in basis.iter().zip(ybar).zip(ws2) {
+        let j0 = l + 1 - ORDER;
+        for i in 0..ORDER {
+            xwy[j0 + i] += w2 * z * v[i];
+        }
+    }
+    xwy
 }
 
 /// Σ_ij = ∫₀¹ B_i'' B_j'' (four diagonals), interval by interval with B'' linear on each, as
