@@ -55,7 +55,12 @@ impl SmoothingSpline {
         spar: f64,
         all_knots: bool,
     ) -> Result<Self, SplineError> {
-        Self::fit_with(x, y, w, spar, all_knots, true)
+        if !spar.is_finite() {
+            return Err(SplineError::BadSpar { spar });
+        }
+        let w = pool::check(x, y, w)?;
+        let data = pool::pool(x, y, w.as_deref())?;
+        Design::new(&data, spar, all_knots).fit(&data.ybar, y, true)
     }
 
     /// R's fitted values (at the sorted distinct x) of unweighted fits with default knots of
@@ -92,23 +97,6 @@ impl SmoothingSpline {
                 Ok((fit.fitted, fit.warning))
             })
             .collect()
-    }
-
-    /// The fit, with or without the leverages and df.
-    fn fit_with(
-        x: &[f64],
-        y: &[f64],
-        w: Option<&[f64]>,
-        spar: f64,
-        all_knots: bool,
-        with_leverages: bool,
-    ) -> Result<Self, SplineError> {
-        if !spar.is_finite() {
-            return Err(SplineError::BadSpar { spar });
-        }
-        let w = pool::check(x, y, w)?;
-        let data = pool::pool(x, y, w.as_deref())?;
-        Design::new(&data, spar, all_knots).fit(&data.ybar, y, with_leverages)
     }
 
     /// R's answer when the system cannot be factored at `spar >= 0.5`: the mean of y, df = 1.
