@@ -2,8 +2,11 @@
 //!
 //! [`parse_frame`] reads one frame (header and rows) from the start of a byte slice;
 //! [`Assembler`] joins several pieces of one timestep (per-processor files) into one frame.
-//! Rows are parsed in one pass (fast-float2 for reals, a hand loop for integers); only a row
-//! that fails is looked at again, to say what is wrong with it. Nothing is allocated beyond
+//! Rows are read by a fast reader first: `Tokens` gathers the positions of the fields and
+//! newlines of 256 rows at a time, their counts check the rows' form, and only the fields of
+//! converted columns are read, 16 bytes at once where the CPU can (`Numbers`). Anything
+//! unusual sends the frame's rows to a checking reader, one field at a time, which accepts
+//! what it accepts and names the line of what it rejects. Nothing is allocated beyond
 //! what the text can hold: a row takes at least two bytes per column, so an absurd
 //! `NUMBER OF ATOMS` reserves no more than the bytes that follow allow.
 
@@ -11,8 +14,10 @@ use super::columns::{ForceRows, PosStyle, Role, Wanted, role};
 use super::error::{ParseError, ParseErrorKind};
 use super::frame::Frame;
 use super::header::{Header, describe, parse_header};
-use super::number::parse_f64;
-use super::tokens::Tokens;
+#[cfg(target_arch = "x86_64")]
+use super::number::Wide;
+use super::number::{Bytewise, Numbers, parse_f64, parse_int, parse_uint};
+use super::tokens::{Events, Tokens};
 
 /// Where the values of one column go.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,27 +32,36 @@ enum Slot {
     Skip,
 }
 
-/// What the fast reader does next in a row: convert a field, set one aside until the row's
-/// type is known ([`Slot::OfType`]), or step over consecutive unconverted fields.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Step {
-    Convert(Slot),
-    Defer(usize),
-    Skip(usize),
+/// What the fast reader does with the fields of a row, by their place in it.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct RowPlan {
+    id: usize,
+    kind: Option<usize>,
+    /// Fields of [`Slot::Float`] columns, with their buffers.
+    reals: Vec<(usize, usize)>,
+    /// Fields of [`Slot::OfType`] columns, with their buffers.
+    of_type: Vec<(usize, usize)>,
+    /// The row type whose `of_type` fields are converted.
+    row_type: i64,
 }
 
-/// The steps of a row of `slots`: runs of [`Slot::Skip`] joined into one step.
-fn plan(slots: &[Slot]) -> Vec<Step> {
-    let mut steps = Vec::new();
-    for &slot in slots {
-        match (slot, steps.last_mut()) {
-            (Slot::Skip, Some(Step::Skip(n))) => *n += 1,
-            (Slot::Skip, _) => steps.push(Step::Skip(1)),
-            (Slot::OfType(k), _) => steps.push(Step::Defer(k)),
-            _ => steps.push(Step::Convert(slot)),
+impl RowPlan {
+    fn new(slots: &[Slot], row_type: i64) -> RowPlan {
+        let mut plan = RowPlan {
+            row_type,
+            ..RowPlan::default()
+        };
+        for (i, &slot) in slots.iter().enumerate() {
+            match slot {
+                Slot::Id => plan.id = i,
+                Slot::Type => plan.kind = Some(i),
+                Slot::Float(k) => plan.reals.push((i, k)),
+                Slot::OfType(k) => plan.of_type.push((i, k)),
+                Slot::Skip => {}
+            }
         }
+        plan
     }
-    steps
 }
 
 /// The type of every atom of a dump without a `type` column.
@@ -58,8 +72,8 @@ const UNTYPED: i64 = 1;
 pub struct Layout {
     names: Vec<String>,
     slots: Vec<Slot>,
-    /// The slots as the fast reader's steps.
-    steps: Vec<Step>,
+    /// The slots as the fast reader's plan.
+    plan: RowPlan,
     /// Name of each real-valued buffer.
     float_names: Vec<String>,
     has_type: bool,
@@ -70,8 +84,6 @@ pub struct Layout {
     /// Buffer of the radius, and whether it holds diameters.
     radius: Option<(usize, bool)>,
     extra: Vec<usize>,
-    /// The type of the rows whose [`Slot::OfType`] columns are converted.
-    row_type: i64,
 }
 
 impl Layout {
@@ -123,7 +135,13 @@ impl Layout {
             .or_else(|| buf(Role::Diameter).map(|k| (k, true)));
         let mut layout = Layout {
             names: names.to_vec(),
-            steps: plan(&slots),
+            plan: RowPlan::new(
+                &slots,
+                match wanted.forces {
+                    ForceRows::OfType(t) => t,
+                    _ => 0,
+                },
+            ),
             slots,
             float_names,
             has_type: find(Role::Type).is_some(),
@@ -133,10 +151,6 @@ impl Layout {
             force: triple(Role::Force, wanted.forces != ForceRows::None),
             radius,
             extra: Vec::new(),
-            row_type: match wanted.forces {
-                ForceRows::OfType(t) => t,
-                _ => 0,
-            },
         };
         layout.extra = (0..layout.float_names.len())
             .filter(|&k| !layout.assigned(k))
@@ -203,6 +217,20 @@ impl Sink {
         for f in &mut self.floats {
             f.reserve(rows);
         }
+    }
+
+    /// Adds `rows` rows (zeros) to every buffer (the types' when the dump has them); the
+    /// index of the first.
+    fn grow(&mut self, rows: usize, typed: bool) -> usize {
+        let first = self.id.len();
+        self.id.resize(first + rows, 0);
+        if typed {
+            self.kind.resize(first + rows, 0);
+        }
+        for f in &mut self.floats {
+            f.resize(first + rows, 0.0);
+        }
+        first
     }
 
     /// Drops every value pushed after the first `rows` rows.
@@ -466,7 +494,7 @@ fn blank_other_rows(layout: &Layout, sink: &mut Sink, from: usize) {
     for slot in &layout.slots {
         let Slot::OfType(k) = *slot else { continue };
         for (i, v) in sink.floats[k].iter_mut().enumerate().skip(from) {
-            if sink.kind.get(i).copied().unwrap_or(UNTYPED) != layout.row_type {
+            if sink.kind.get(i).copied().unwrap_or(UNTYPED) != layout.plan.row_type {
                 *v = f64::NAN;
             }
         }
@@ -475,33 +503,61 @@ fn blank_other_rows(layout: &Layout, sink: &mut Sink, from: usize) {
 
 /// `n` rows of the plain form (fields of number characters separated by spaces or tabs, one
 /// row per line, no blank lines), fields found by [`Tokens`] and only those of converted
-/// columns read; the position after the rows, or `None` when the rows are not of that form.
+/// columns read, 16 bytes at once where the CPU can; the position after the rows, or `None`
+/// when the rows are not of that form.
 fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<usize> {
+    #[cfg(target_arch = "x86_64")]
+    if Wide::available() {
+        // SAFETY: the CPU has the features of `fast_rows_wide`.
+        return unsafe { fast_rows_wide(bytes, n, layout, sink) };
+    }
+    fast_rows_with::<Bytewise>(bytes, n, layout, sink)
+}
+
+/// [`fast_rows_with`] [`Wide`], compiled for the CPU features that [`Wide::available`]
+/// checks, so that its number reader is inlined and bit counts are single instructions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "ssse3,popcnt,bmi1")]
+fn fast_rows_wide(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<usize> {
+    fast_rows_with::<Wide>(bytes, n, layout, sink)
+}
+
+/// [`fast_rows`] with the numbers of `N`.
+#[inline(always)]
+fn fast_rows_with<N: Numbers>(
+    bytes: &[u8],
+    n: u64,
+    layout: &Layout,
+    sink: &mut Sink,
+) -> Option<usize> {
+    let per_row = layout.slots.len() + 1;
     let mut tokens = Tokens::new(bytes);
+    let mut events = Events::default();
     let mut end = 0;
-    // Fields of [`Slot::OfType`] columns (buffer, position), read once the row's type is known.
-    let mut deferred = [(0, 0); 3];
-    for _ in 0..n {
-        let mut pending = 0;
-        for &step in &layout.steps {
-            match step {
-                Step::Skip(fields) => tokens.skip_fields(fields)?,
-                Step::Defer(k) => {
-                    *deferred.get_mut(pending)? = (k, tokens.next_field()?);
-                    pending += 1;
-                }
-                Step::Convert(slot) => convert_field(slot, bytes, tokens.next_field()?, sink)?,
+    let mut left = n as usize;
+    while left > 0 {
+        let rows = left.min(CHUNK_ROWS);
+        let used = rows * per_row;
+        while events.len() < used {
+            if !tokens.push_block(&mut events) {
+                return None;
             }
         }
-        let of_type = sink.kind.last().copied().unwrap_or(UNTYPED) == layout.row_type;
-        for &(k, at) in &deferred[..pending] {
-            if of_type {
-                convert_field(Slot::Float(k), bytes, at, sink)?;
-            } else {
-                sink.floats[k].push(f64::NAN);
-            }
+        // Each row's last event is a newline, and there are no other newlines among them:
+        // every row has its fields.
+        let later = events.as_slice()[used..]
+            .iter()
+            .filter(|&&at| bytes[at] == b'\n')
+            .count();
+        if events.newlines() - later != rows {
+            return None;
         }
-        end = tokens.next_newline()? + 1;
+        let first = sink.grow(rows, layout.plan.kind.is_some());
+        for (r, row) in events.as_slice()[..used].chunks_exact(per_row).enumerate() {
+            end = fast_row::<N>(bytes, row, &layout.plan, sink, first + r)? + 1;
+        }
+        events.consume(used, later);
+        left -= rows;
     }
     match tokens.first_stray() {
         Some(at) if at < end => None,
@@ -509,11 +565,44 @@ fn fast_rows(bytes: &[u8], n: u64, layout: &Layout, sink: &mut Sink) -> Option<u
     }
 }
 
-/// [`convert`]s the field at `at`, which must end at a separator.
+/// Rows whose events [`fast_rows_with`] gathers before reading them.
+const CHUNK_ROWS: usize = 256;
+
+/// One row of the plain form from the positions of its events (its fields' starts, then its
+/// newline), no other event of which is a newline, into row `r` of `sink`: the position of
+/// the newline, or `None` when the row is not of that form.
 #[inline(always)]
-fn convert_field(slot: Slot, bytes: &[u8], at: usize, sink: &mut Sink) -> Option<()> {
-    let used = convert(slot, &bytes[at..], sink)?;
-    matches!(bytes.get(at + used), Some(b' ' | b'\t' | b'\n')).then_some(())
+fn fast_row<N: Numbers>(
+    bytes: &[u8],
+    row: &[usize],
+    plan: &RowPlan,
+    sink: &mut Sink,
+    r: usize,
+) -> Option<usize> {
+    let newline = *row.last()?;
+    if bytes[newline] != b'\n' {
+        return None;
+    }
+    sink.id[r] = N::uint(&bytes[row[plan.id]..])?;
+    let kind = match plan.kind {
+        Some(i) => {
+            let kind = N::int(&bytes[row[i]..])?;
+            sink.kind[r] = kind;
+            kind
+        }
+        None => UNTYPED,
+    };
+    for &(i, k) in &plan.reals {
+        sink.floats[k][r] = N::real(&bytes[row[i]..])?;
+    }
+    for &(i, k) in &plan.of_type {
+        sink.floats[k][r] = if kind == plan.row_type {
+            N::real(&bytes[row[i]..])?
+        } else {
+            f64::NAN
+        };
+    }
+    Some(newline)
 }
 
 /// Converts the number `field` starts with into `slot`'s buffer (a skipped column's is
@@ -561,35 +650,6 @@ fn parse_row(bytes: &[u8], mut pos: usize, slots: &[Slot], sink: &mut Sink) -> O
         pos += 1;
     }
     (bytes.get(pos) == Some(&b'\n')).then_some(pos + 1)
-}
-
-/// An unsigned decimal integer at the start of `b`: (value, digits used).
-#[inline]
-fn parse_uint(b: &[u8]) -> Option<(u64, usize)> {
-    let mut v: u64 = 0;
-    let mut i = 0;
-    while let Some(&c) = b.get(i) {
-        let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        v = v.checked_mul(10)?.checked_add(d as u64)?;
-        i += 1;
-    }
-    (i > 0).then_some((v, i))
-}
-
-/// A signed decimal integer at the start of `b`.
-#[inline]
-fn parse_int(b: &[u8]) -> Option<(i64, usize)> {
-    let (neg, skip) = match b.first() {
-        Some(b'-') => (true, 1),
-        Some(b'+') => (false, 1),
-        _ => (false, 0),
-    };
-    let (v, used) = parse_uint(&b[skip..])?;
-    let v = i64::try_from(v).ok()?;
-    Some((if neg { -v } else { v }, used + skip))
 }
 
 /// After `n` rows: the end of the text, trailing blank space, or the next header.
@@ -698,6 +758,11 @@ mod tests {
         let mut checked = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
         let end = fast_rows(body, header.natoms, &layout, &mut fast);
         let end2 = checked_rows(body, header.natoms, &layout, &mut checked, 1);
+        // The byte-wise numbers (other CPUs) take the same rows to the same values.
+        let mut bytewise = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
+        let end3 = fast_rows_with::<Bytewise>(body, header.natoms, &layout, &mut bytewise);
+        assert_eq!(end3, end);
+        assert!(end.is_none() || same_values(&fast, &bytewise));
         (end.map(|e| (e, fast)), end2.map(|e| (e, checked)))
     }
 
@@ -731,7 +796,8 @@ mod tests {
             s >> 33
         };
         for case in 0..300 {
-            let n = 1 + next() % 40;
+            // Most frames fit one chunk of rows; some span several.
+            let n = 1 + next() % if case % 10 == 0 { 900 } else { 40 };
             let mut text = format!(
                 "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n\
                  0 1\n0 1\n0 1\nITEM: ATOMS fx type id x y z vx p radius\n"
@@ -761,6 +827,38 @@ mod tests {
                 assert!(same_values(&fast, &checked), "{text}");
             }
         }
+    }
+
+    #[test]
+    fn short_rows_over_many_chunks_take_the_fast_reader() {
+        // Several rows per block, so chunks end inside blocks.
+        for n in [255, 256, 257, 1000] {
+            let mut text = format!(
+                "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n\
+                 0 1\n0 1\n0 1\nITEM: ATOMS id x y\n"
+            );
+            for id in 1..=n {
+                text += &format!("{id} {} -{}\n", id % 7, id % 3);
+            }
+            let (fast, checked) = both_readers(&text, &Wanted::default());
+            let (end, checked) = checked.unwrap();
+            let (fast_end, fast) = fast.expect("plain rows take the fast reader");
+            assert_eq!((fast_end, fast.id.len()), (end, n));
+            assert!(same_values(&fast, &checked));
+        }
+    }
+
+    #[test]
+    fn a_short_row_and_a_blank_line_are_not_one_row() {
+        // Row 2 lacks its last (unconverted) field and a blank line follows it: the row and
+        // the blank line have as many events as a row, the second newline falling where
+        // the missing field would be.
+        let text = format!(
+            "{HEAD}ITEM: ATOMS id type x y z vx\n1 1 0.5 0.5 0 3\n2 1 1.5 0.5 0\n\n3 1 2.5 0.5 0 3\n"
+        );
+        let (fast, checked) = both_readers(&text, &pipeline_wanted());
+        assert!(fast.is_none());
+        assert!(checked.is_err());
     }
 
     #[test]

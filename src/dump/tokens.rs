@@ -4,11 +4,11 @@
 //! exit per field. Instead each 64-byte block is classified at once (AVX-512 where the CPU
 //! has it, else SSE2 on x86-64, a plain loop elsewhere) into bit masks: separators (space,
 //! tab, newline), newlines, and bytes that cannot occur in a row of numbers (anything but
-//! digits, `+ - . e E` and separators). The
-//! [`Tokens`] iterator then yields, in order, the start of every field and the position of
-//! every newline, by bit arithmetic on those masks. The row parser uses it to step over the
-//! columns a run does not need without looking at their bytes, and to convert only the
-//! others.
+//! digits, `+ - . e E` and separators). [`Tokens`] turns each block's masks into the
+//! positions of its events (the start of every field and every newline), in order, into
+//! [`Events`], sixteen at a time without a branch per event. The row reader takes a row's
+//! fields by their place among its events: it steps over the columns a run does not need
+//! without looking at their bytes.
 
 /// The masks of one 64-byte block: bit i describes byte i.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,17 +18,76 @@ struct Block {
     stray: u64,
 }
 
-/// Field starts and newlines of a text, in order; see the module docs.
+/// Positions of events (field starts and newlines) in order, appended a block at a time.
+#[derive(Debug, Default)]
+pub(super) struct Events {
+    /// The positions; past `len`, room the next block writes into unconditionally.
+    pos: Vec<usize>,
+    len: usize,
+    /// How many of the events held are newlines.
+    newlines: usize,
+}
+
+impl Events {
+    /// The events held.
+    #[inline(always)]
+    pub(super) fn as_slice(&self) -> &[usize] {
+        &self.pos[..self.len]
+    }
+
+    /// The number of events held.
+    #[inline(always)]
+    pub(super) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// How many of the events held are newlines.
+    #[inline(always)]
+    pub(super) fn newlines(&self) -> usize {
+        self.newlines
+    }
+
+    /// Drops the first `n` events, keeping the rest (`newlines` of which are newlines) in
+    /// order.
+    pub(super) fn consume(&mut self, n: usize, newlines: usize) {
+        self.pos.copy_within(n..self.len, 0);
+        self.len -= n;
+        self.newlines = newlines;
+    }
+
+    /// Appends the positions of the set bits of `mask`, each plus `base`. Sixteen positions
+    /// are written at a time whatever the count (so the loop's exit is mispredicted only for
+    /// blocks of more than 16 events); those past the count are overwritten later.
+    #[inline(always)]
+    fn push_bits(&mut self, base: usize, mut mask: u64) {
+        let count = mask.count_ones() as usize;
+        if self.pos.len() < self.len + 64 + 16 {
+            self.pos.resize(self.len + 64 + 16, 0);
+        }
+        let mut at = self.len;
+        loop {
+            let window: &mut [usize; 16] = (&mut self.pos[at..at + 16])
+                .try_into()
+                .expect("16 positions");
+            for slot in window {
+                *slot = base + mask.trailing_zeros() as usize;
+                mask &= mask.wrapping_sub(1);
+            }
+            at += 16;
+            if at >= self.len + count {
+                break;
+            }
+        }
+        self.len += count;
+    }
+}
+
+/// The events of a text, a block at a time; see the module docs.
 #[derive(Debug)]
-pub struct Tokens<'a> {
+pub(super) struct Tokens<'a> {
     text: &'a [u8],
     /// Start of the next block to classify.
     next: usize,
-    /// Start of the current block.
-    base: usize,
-    /// Events of the current block not yet yielded, and which of its bytes are newlines.
-    events: u64,
-    newlines: u64,
     /// Whether the byte before the next block is a separator (the text start counts as one).
     after_separator: bool,
     /// The first stray byte seen so far.
@@ -39,78 +98,23 @@ pub struct Tokens<'a> {
 
 impl<'a> Tokens<'a> {
     /// Tokens of `text`, from its start.
-    pub fn new(text: &'a [u8]) -> Tokens<'a> {
+    pub(super) fn new(text: &'a [u8]) -> Tokens<'a> {
         Tokens {
             text,
             next: 0,
-            base: 0,
-            events: 0,
-            newlines: 0,
             after_separator: true,
             first_stray: usize::MAX,
             classify: classifier(),
         }
     }
 
-    /// Position of the next event: a field's first byte, or a newline (`text[i] == b'\n'`);
-    /// `None` at the end of the text.
-    #[cfg(test)]
-    pub fn next_event(&mut self) -> Option<usize> {
-        let bit = self.pop()?;
-        Some(self.base + bit.trailing_zeros() as usize)
-    }
-
-    /// The bit of the next event in the current block (refilled as needed), taken off the
-    /// events; `None` at the end of the text.
+    /// Appends the events of the next block to `events`; `false` past the end of the text.
     #[inline(always)]
-    fn pop(&mut self) -> Option<u64> {
-        while self.events == 0 {
-            self.advance()?;
-        }
-        let bit = self.events & self.events.wrapping_neg();
-        self.events ^= bit;
-        Some(bit)
-    }
-
-    /// Position of the next event when it is a field's first byte; `None` when it is a
-    /// newline or the text ends.
-    #[inline(always)]
-    pub fn next_field(&mut self) -> Option<usize> {
-        let bit = self.pop()?;
-        (bit & self.newlines == 0).then(|| self.base + bit.trailing_zeros() as usize)
-    }
-
-    /// Steps over the next `n` fields; `None` when a newline or the end of the text comes
-    /// first.
-    #[inline(always)]
-    pub fn skip_fields(&mut self, n: usize) -> Option<()> {
-        for _ in 0..n {
-            if self.pop()? & self.newlines != 0 {
-                return None;
-            }
-        }
-        Some(())
-    }
-
-    /// Position of the next event when it is a newline; `None` when it is a field or the
-    /// text ends.
-    #[inline(always)]
-    pub fn next_newline(&mut self) -> Option<usize> {
-        let bit = self.pop()?;
-        (bit & self.newlines != 0).then(|| self.base + bit.trailing_zeros() as usize)
-    }
-
-    /// The first byte seen that cannot be part of a row of numbers (in the blocks classified
-    /// so far: up to 63 bytes past the last event yielded), if any.
-    pub fn first_stray(&self) -> Option<usize> {
-        (self.first_stray != usize::MAX).then_some(self.first_stray)
-    }
-
-    /// Classifies the next block; `None` past the end.
-    #[inline(never)]
-    fn advance(&mut self) -> Option<()> {
+    pub(super) fn push_block(&mut self, events: &mut Events) -> bool {
         let start = self.next;
-        let rest = self.text.get(start..).filter(|r| !r.is_empty())?;
+        let Some(rest) = self.text.get(start..).filter(|r| !r.is_empty()) else {
+            return false;
+        };
         let block = match rest.first_chunk::<64>() {
             Some(full) => (self.classify)(full),
             None => {
@@ -120,15 +124,20 @@ impl<'a> Tokens<'a> {
             }
         };
         let field_starts = !block.separator & (block.separator << 1 | self.after_separator as u64);
-        self.events = field_starts | block.newline;
-        self.newlines = block.newline;
+        events.push_bits(start, field_starts | block.newline);
+        events.newlines += block.newline.count_ones() as usize;
         self.after_separator = block.separator >> 63 == 1;
         if block.stray != 0 && self.first_stray == usize::MAX {
             self.first_stray = start + block.stray.trailing_zeros() as usize;
         }
-        self.base = start;
         self.next = start + 64;
-        Some(())
+        true
+    }
+
+    /// The first byte seen that cannot be part of a row of numbers (in the blocks classified
+    /// so far), if any.
+    pub(super) fn first_stray(&self) -> Option<usize> {
+        (self.first_stray != usize::MAX).then_some(self.first_stray)
     }
 }
 
@@ -279,9 +288,12 @@ mod tests {
             .collect()
     }
 
-    fn all_events(text: &[u8]) -> Vec<usize> {
+    /// Every event of `text`, and the count of newlines among them, by [`Tokens`].
+    fn all_events(text: &[u8]) -> (Vec<usize>, usize) {
         let mut t = Tokens::new(text);
-        std::iter::from_fn(|| t.next_event()).collect()
+        let mut events = Events::default();
+        while t.push_block(&mut events) {}
+        (events.as_slice().to_vec(), events.newlines())
     }
 
     #[test]
@@ -314,34 +326,39 @@ mod tests {
         let text: String = (0..9).map(|k| format!("{k}{row}")).collect();
         assert_eq!(
             all_events(text.as_bytes()),
-            events_by_bytes(text.as_bytes())
+            (events_by_bytes(text.as_bytes()), 9)
         );
         let odd = b" 1  22\n\n333 4444 55555 666666 7777777 88888888 999999999 1111111111 x";
-        assert_eq!(all_events(odd), events_by_bytes(odd));
-        assert!(all_events(b"").is_empty());
+        assert_eq!(all_events(odd), (events_by_bytes(odd), 2));
+        assert_eq!(all_events(b""), (vec![], 0));
+        // A block of one-byte fields: more events than one write of sixteen.
+        let dense = "1 ".repeat(40) + "\n";
+        assert_eq!(
+            all_events(dense.as_bytes()),
+            (events_by_bytes(dense.as_bytes()), 1)
+        );
     }
 
     #[test]
-    fn fields_and_newlines_are_told_apart_across_blocks() {
-        // Rows of three fields, 25 bytes each: the third row crosses the first block's end.
-        let row = "123456789 -0.25 7.5e-05\t\n";
-        let mut text = row.repeat(3);
-        text.push_str("1 2\n");
+    fn consumed_events_leave_the_rest_in_order() {
+        let text = "1 2\n3 4\n5 6\n".repeat(10);
         let mut t = Tokens::new(text.as_bytes());
-        for r in 0..3 {
-            assert_eq!(t.next_field(), Some(25 * r));
-            assert_eq!(t.skip_fields(2), Some(()));
-            assert_eq!(t.next_newline(), Some(25 * r + 24));
-        }
-        // A short row: the third field is its newline.
-        assert_eq!(t.next_field(), Some(75));
-        assert_eq!(t.skip_fields(2), None);
-        let mut t = Tokens::new(b"1 2\n3");
-        assert_eq!(t.next_newline(), None, "a field is not a newline");
-        assert_eq!(t.next_field(), Some(2));
-        assert_eq!(t.next_field(), None, "a newline is not a field");
-        assert_eq!(t.next_field(), Some(4));
-        assert_eq!(t.next_field(), None, "the end of the text");
+        let mut events = Events::default();
+        assert!(t.push_block(&mut events));
+        let all = events_by_bytes(text.as_bytes());
+        assert_eq!(events.as_slice(), &all[..events.len()]);
+        let held = events.len();
+        assert_eq!(
+            (held, events.newlines()),
+            (48, 16),
+            "16 rows in the first block"
+        );
+        events.consume(9, 13);
+        assert_eq!(events.as_slice(), &all[9..held]);
+        assert_eq!(events.newlines(), 13);
+        while t.push_block(&mut events) {}
+        assert_eq!(events.as_slice(), &all[9..]);
+        assert_eq!(events.newlines(), 30 - 3);
     }
 
     #[test]
@@ -349,14 +366,13 @@ mod tests {
         let mut text = vec![b'1'; 200];
         text[150] = b'n';
         text[170] = 0;
-        let mut t = Tokens::new(&text);
-        while t.next_event().is_some() {}
-        assert_eq!(t.first_stray(), Some(150));
-        let mut t = Tokens::new(b"1 2\r\n");
-        while t.next_event().is_some() {}
-        assert_eq!(t.first_stray(), Some(3));
-        let mut t = Tokens::new(b"1 -2.5E+3\n");
-        while t.next_event().is_some() {}
-        assert_eq!(t.first_stray(), None);
+        let stray = |text: &[u8]| {
+            let mut t = Tokens::new(text);
+            while t.push_block(&mut Events::default()) {}
+            t.first_stray()
+        };
+        assert_eq!(stray(&text), Some(150));
+        assert_eq!(stray(b"1 2\r\n"), Some(3));
+        assert_eq!(stray(b"1 -2.5E+3\n"), None);
     }
 }
