@@ -208,7 +208,7 @@ pub struct Derived {
     pub disc_spacing: f64,
     /// Blade disc positions relative to the tip: (along x, along the vertical).
     pub discs: Vec<(f64, f64)>,
-    /// Out-of-plane positions of the disc rows (slab), or [0].
+    /// Out-of-plane positions of the disc rows (slab), or `[0]`.
     pub rows: Vec<f64>,
 }
 

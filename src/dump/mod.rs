@@ -8,7 +8,7 @@
 //! - [`scan`] finds frames in a stream without parsing rows; [`family`] groups a
 //!   directory's files by name; [`series`] is the I/O shell ([`DumpSeries`]: files, gzip,
 //!   per-processor pieces, random access to frames in timestep order).
-//! - [`write`] writes frames in either engine's format.
+//! - [`write`](mod@write) writes frames in either engine's format.
 
 pub mod columns;
 pub mod error;
@@ -19,7 +19,7 @@ pub mod number;
 pub mod rows;
 pub mod scan;
 pub mod series;
-pub mod tokens;
+mod tokens;
 pub mod write;
 
 pub use columns::{ForceRows, Wanted};
