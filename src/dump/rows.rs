@@ -219,18 +219,33 @@ impl Sink {
         }
     }
 
-    /// Adds `rows` rows (zeros) to every buffer (the types' when the dump has them); the
-    /// index of the first.
-    fn grow(&mut self, rows: usize, typed: bool) -> usize {
-        let first = self.id.len();
-        self.id.resize(first + rows, 0);
+    /// Makes room for `rows` more rows in every buffer (the types' when `typed`).
+    fn reserve_rows(&mut self, rows: usize, typed: bool) {
+        self.id.reserve(rows);
         if typed {
-            self.kind.resize(first + rows, 0);
+            self.kind.reserve(rows);
         }
         for f in &mut self.floats {
-            f.resize(first + rows, 0.0);
+            f.reserve(rows);
         }
-        first
+    }
+
+    /// Counts `rows` more rows of every buffer (the types' when `typed`) as filled.
+    ///
+    /// # Safety
+    /// The first `rows` places past the end of each of those buffers have been written
+    /// (through `spare_capacity_mut`).
+    unsafe fn commit_rows(&mut self, rows: usize, typed: bool) {
+        // SAFETY: the caller wrote those places, within the capacity reserved for them.
+        unsafe {
+            self.id.set_len(self.id.len() + rows);
+            if typed {
+                self.kind.set_len(self.kind.len() + rows);
+            }
+            for f in &mut self.floats {
+                f.set_len(f.len() + rows);
+            }
+        }
     }
 
     /// Drops every value pushed after the first `rows` rows.
@@ -552,10 +567,18 @@ fn fast_rows_with<N: Numbers>(
         if events.newlines() - later != rows {
             return None;
         }
-        let first = sink.grow(rows, layout.plan.kind.is_some());
+        let typed = layout.plan.kind.is_some();
+        debug_assert_eq!(
+            layout.plan.reals.len() + layout.plan.of_type.len(),
+            sink.floats.len()
+        );
+        sink.reserve_rows(rows, typed);
         for (r, row) in events.as_slice()[..used].chunks_exact(per_row).enumerate() {
-            end = fast_row::<N>(bytes, row, &layout.plan, sink, first + r)? + 1;
+            end = fast_row::<N>(bytes, row, &layout.plan, sink, r)? + 1;
         }
+        // SAFETY: each of the rows returned only after writing its place r past the end of
+        // every buffer (the types' when typed): `plan` holds every real-valued buffer.
+        unsafe { sink.commit_rows(rows, typed) };
         events.consume(used, later);
         left -= rows;
     }
@@ -569,8 +592,9 @@ fn fast_rows_with<N: Numbers>(
 const CHUNK_ROWS: usize = 256;
 
 /// One row of the plain form from the positions of its events (its fields' starts, then its
-/// newline), no other event of which is a newline, into row `r` of `sink`: the position of
-/// the newline, or `None` when the row is not of that form.
+/// newline), no other event of which is a newline, into place `r` past the end of every
+/// buffer of `sink` (the types' when the dump has them): the position of the newline, or
+/// `None` when the row is not of that form.
 #[inline(always)]
 fn fast_row<N: Numbers>(
     bytes: &[u8],
@@ -583,24 +607,21 @@ fn fast_row<N: Numbers>(
     if bytes[newline] != b'\n' {
         return None;
     }
-    sink.id[r] = N::uint(&bytes[row[plan.id]..])?;
+    sink.id.spare_capacity_mut()[r].write(N::uint(&bytes[row[plan.id]..])?);
     let kind = match plan.kind {
-        Some(i) => {
-            let kind = N::int(&bytes[row[i]..])?;
-            sink.kind[r] = kind;
-            kind
-        }
+        Some(i) => *sink.kind.spare_capacity_mut()[r].write(N::int(&bytes[row[i]..])?),
         None => UNTYPED,
     };
     for &(i, k) in &plan.reals {
-        sink.floats[k][r] = N::real(&bytes[row[i]..])?;
+        sink.floats[k].spare_capacity_mut()[r].write(N::real(&bytes[row[i]..])?);
     }
     for &(i, k) in &plan.of_type {
-        sink.floats[k][r] = if kind == plan.row_type {
+        let v = if kind == plan.row_type {
             N::real(&bytes[row[i]..])?
         } else {
             f64::NAN
         };
+        sink.floats[k].spare_capacity_mut()[r].write(v);
     }
     Some(newline)
 }
