@@ -1,16 +1,19 @@
-//! From dump frames to the binned field (DESIGN §4.1–4.2): read frames in parallel batches,
-//! turn consecutive pairs into velocity samples (eq. 4.1), bin them per thread, merge; track
-//! the plough (tip, blade top, direct DEM force) frame by frame.
+//! From dump frames to the binned field (DESIGN §4.1–4.2): the run is cut into parts of
+//! consecutive frames, worked on in parallel; each part reads its frames one after another,
+//! turns each consecutive pair into velocity samples (eq. 4.1) while both frames are in the
+//! core's cache, and bins them; the parts' binners are merged in order. The plough (tip,
+//! blade top, direct DEM force) is tracked frame by frame.
 
 use crate::dump::Frame;
 use crate::grid::BinnedField;
 use crate::grid::bin::{BinSettings, Binner, Windows};
 use crate::kinematics::samples::{
-    PloughState, SampleError, SampleSettings, Samples, VelocitySource, frame_samples,
-    pair_samples_into, plough_state,
+    PloughState, SampleSettings, Samples, VelocitySource, frame_samples, pair_samples_into,
+    plough_state,
 };
 use crate::scene::Scene;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Frames in time order with random access (a dump directory, or frames in memory).
 pub trait FrameSource: Sync {
@@ -108,8 +111,9 @@ pub struct Collected {
     pub warnings: Vec<String>,
 }
 
-/// Frames read per batch per thread: bounded memory, enough work to share.
-const FRAMES_PER_THREAD: usize = 4;
+/// Parts of the run per thread: enough to share the work when a core is slowed, few enough
+/// that the frames read twice (the one before each part) cost little.
+const PARTS_PER_THREAD: usize = 2;
 
 /// Reads every frame of `src` (from `cs.from_time` on), samples and bins them in the plough
 /// frame.
@@ -147,17 +151,7 @@ pub fn collect_with(
     }
     let time = |i: usize| src.timestep(i) as f64 * scene.dt;
     let windows = window_plan(scene, cs, time(0), time(n - 1));
-    let threads = rayon::current_num_threads();
-    let cap = FRAMES_PER_THREAD * threads;
-    let mut ahead = Ahead::new(cap);
-    // The first frame and a short first batch (one frame per other thread) are read together,
-    // so that binning starts early and the reads of later batches overlap it.
-    let (first, read) = rayon::join(
-        || src.read(0),
-        || ahead.read(src, &ss, 1, threads.max(2).min(n)),
-    );
-    let first = first?;
-    read?;
+    let first = src.read(0)?;
     let depth = if ss.three_d {
         first.sim_box.length(scene.plane.normal_axis())
     } else {
@@ -174,30 +168,38 @@ pub fn collect_with(
         .count();
     let bar = crate::progress::bar(n as u64, "frames");
     let first_plough = plough_state(&first, &ss)?;
-    let mut batch = Batch::new(cap, threads, first, first_plough, &settings);
-    let mut plough = vec![first_plough];
+    let mut binner = Binner::new(settings.clone());
     let mut counts = (0u64, 0usize, 0usize);
     if !pairs_needed {
-        let s = frame_samples(&batch.frames[0], &first_plough, &ss)?;
+        let s = frame_samples(&first, &first_plough, &ss)?;
         counts = tally(counts, &s);
-        batch.binners[0].add_pair(0, plough[0].t, &s.samples);
+        binner.add_pair(0, first_plough.t, &s.samples);
     }
-    let mut start = 1;
-    while start < n {
-        let end = start + ahead.len;
-        batch.take_frames(&mut ahead);
-        // The next batch is read while this one is sampled and binned.
-        let next = (end < n).then(|| (end, (end + cap).min(n)));
-        let (binned, read) = rayon::join(
-            || batch.sample_and_bin(start, &ss, pairs_needed, &time),
-            || next.map_or(Ok(()), |(a, b)| ahead.read(src, &ss, a, b)),
-        );
-        let c = binned?;
-        read?;
+    bar.inc(1);
+    let first = (first, first_plough);
+    let job = Job {
+        src,
+        ss: &ss,
+        settings: &settings,
+        pairs: pairs_needed,
+        time: &time,
+        bar: &bar,
+        failed: AtomicBool::new(false),
+    };
+    let parts = split(1..n, PARTS_PER_THREAD * rayon::current_num_threads())
+        .into_par_iter()
+        .map(|range| job.run(range, &first))
+        .collect::<Vec<_>>();
+    let mut plough = vec![first_plough];
+    // The first part that failed names its error; the parts after it may have stopped.
+    for part in parts {
+        let Some(part) = part? else {
+            continue;
+        };
+        binner = binner.merge(part.binner);
+        plough.extend(part.plough);
+        let c = part.counts;
         counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
-        plough.extend(batch.plough[1..=end - start].iter().flatten());
-        bar.inc((end - start) as u64);
-        start = end;
     }
     bar.finish_and_clear();
     let mut warnings = Vec::new();
@@ -215,7 +217,7 @@ pub fn collect_with(
     }
     warnings.extend(check_tip(&plough, scene, cs.h));
     Ok(Collected {
-        field: batch.finish(),
+        field: binner.finish(),
         plough,
         grains,
         frames: n,
@@ -224,135 +226,95 @@ pub fn collect_with(
     })
 }
 
-/// The frames of the next batch and their ploughs, read in parallel while the current batch
-/// is binned.
-struct Ahead {
-    frames: Vec<Frame>,
-    plough: Vec<Option<PloughState>>,
-    len: usize,
+/// `range` cut into at most `parts` consecutive ranges of sizes differing by one at most.
+fn split(range: std::ops::Range<usize>, parts: usize) -> Vec<std::ops::Range<usize>> {
+    let (len, parts) = (range.len(), parts.clamp(1, range.len().max(1)));
+    (0..parts)
+        .map(|k| range.start + k * len / parts..range.start + (k + 1) * len / parts)
+        .filter(|r| !r.is_empty())
+        .collect()
 }
 
-impl Ahead {
-    fn new(capacity: usize) -> Ahead {
-        Ahead {
-            frames: (0..capacity).map(|_| Frame::default()).collect(),
-            plough: vec![None; capacity],
-            len: 0,
-        }
-    }
-
-    /// Reads frames `start..end` of `src`, and finds the plough in each.
-    fn read(
-        &mut self,
-        src: &dyn FrameSource,
-        ss: &SampleSettings,
-        start: usize,
-        end: usize,
-    ) -> anyhow::Result<()> {
-        self.len = end - start;
-        self.frames[..self.len]
-            .par_iter_mut()
-            .zip(&mut self.plough[..self.len])
-            .enumerate()
-            .try_for_each(|(k, (f, plough))| {
-                src.read_into(start + k, f)?;
-                *plough = Some(plough_state(f, ss)?);
-                Ok(())
-            })
-    }
+/// What every part of a run shares.
+struct Job<'a> {
+    src: &'a dyn FrameSource,
+    ss: &'a SampleSettings,
+    settings: &'a BinSettings,
+    /// Whether samples come from pairs of frames (eq. 4.1) or from single frames.
+    pairs: bool,
+    time: &'a (dyn Fn(usize) -> f64 + Sync),
+    bar: &'a indicatif::ProgressBar,
+    /// Set when a part fails: the others stop at their next frame.
+    failed: AtomicBool,
 }
 
-/// Frames read together, their ploughs and samples, and the binners, buffers reused from
-/// batch to batch: slot 0 holds the frame before the batch, slots 1..=m the batch's frames;
-/// pair k joins slots k and k + 1. Frames are read in parallel; pairs are sampled and binned
-/// by one task per binner (pair k by binner k mod binners, one binner per thread, so each
-/// stays warm in a core's cache), in time order, and the binners are merged in a fixed order
-/// at the end: the field is the same from run to run, even in round-off.
-struct Batch {
-    frames: Vec<Frame>,
-    /// Frames of the batch read (slots 1..=len).
-    len: usize,
-    /// The plough of each frame slot.
-    plough: Vec<Option<PloughState>>,
-    samples: Vec<Samples>,
-    binners: Vec<Binner>,
+/// The binned samples of part of a run, the plough in each of its frames, and the tally
+/// (samples, long jumps, unpaired grains).
+struct Part {
+    binner: Binner,
+    plough: Vec<PloughState>,
+    counts: (u64, usize, usize),
 }
 
-impl Batch {
-    fn new(
-        capacity: usize,
-        binners: usize,
-        first: Frame,
-        first_plough: PloughState,
-        settings: &BinSettings,
-    ) -> Batch {
-        let mut frames = vec![first];
-        frames.resize_with(capacity + 1, Frame::default);
-        let mut plough = vec![Some(first_plough)];
-        plough.resize(capacity + 1, None);
-        Batch {
-            frames,
-            len: 0,
-            plough,
-            samples: (0..capacity).map(|_| Samples::default()).collect(),
-            binners: vec![Binner::new(settings.clone()); binners.clamp(1, capacity)],
+impl Job<'_> {
+    /// [`Job::part`], `None` when another part failed first; a failure stops the others.
+    fn run(
+        &self,
+        range: std::ops::Range<usize>,
+        first: &(Frame, PloughState),
+    ) -> anyhow::Result<Option<Part>> {
+        let part = self.part(range, first);
+        if part.is_err() {
+            self.failed.store(true, Ordering::Relaxed);
         }
+        part
     }
 
-    /// Takes the frames read ahead into slots 1.., keeping the last frame of this batch in
-    /// slot 0, to pair with the first of the next; `ahead` gets the old buffers.
-    fn take_frames(&mut self, ahead: &mut Ahead) {
-        self.frames.swap(0, self.len);
-        self.frames[1..].swap_with_slice(&mut ahead.frames);
-        self.plough.swap(0, self.len);
-        self.plough[1..].swap_with_slice(&mut ahead.plough);
-        self.len = ahead.len;
-    }
-
-    /// The samples of every pair (or frame) of the batch (frame `start` first), binned at the
-    /// pair's time (`time(i)` when it has no sample). Returns the tally (samples, long jumps,
-    /// unpaired grains).
-    fn sample_and_bin(
-        &mut self,
-        start: usize,
-        ss: &SampleSettings,
-        pairs: bool,
-        time: &(dyn Fn(usize) -> f64 + Sync),
-    ) -> anyhow::Result<(u64, usize, usize)> {
-        let (frames, m, stride) = (&self.frames, self.len, self.binners.len());
-        let plough = |k: usize| self.plough[k].as_ref().expect("read with its frame");
-        let mut work: Vec<Vec<(usize, &mut Samples)>> = (0..stride).map(|_| Vec::new()).collect();
-        for (k, out) in self.samples.iter_mut().take(m).enumerate() {
-            work[k % stride].push((k, out));
-        }
-        self.binners
-            .par_iter_mut()
-            .zip(work)
-            .map(|(binner, slots)| {
-                let mut c = (0, 0, 0);
-                for (k, out) in slots {
-                    let f = &frames[k + 1];
-                    if pairs {
-                        pair_samples_into(&frames[k], f, (plough(k), plough(k + 1)), ss, out)?;
-                    } else {
-                        *out = frame_samples(f, plough(k + 1), ss)?;
-                    }
-                    let i = start + k;
-                    let t = out.samples.first().map_or(time(i), |x| x.t);
-                    binner.add_pair(i as u64, t, &out.samples);
-                    c = tally(c, out);
+    /// Frames `range` read one after another, each paired with the one before it (frame
+    /// `first` when that is frame 0) while both are still in this core's cache, sampled and
+    /// binned in time order by the part's own binner; `None` when another part failed.
+    /// Parts are merged in order: the field is the same from run to run, even in round-off.
+    fn part(
+        &self,
+        range: std::ops::Range<usize>,
+        first: &(Frame, PloughState),
+    ) -> anyhow::Result<Option<Part>> {
+        let mut part = Part {
+            binner: Binner::new(self.settings.clone()),
+            plough: Vec::with_capacity(range.len()),
+            counts: (0, 0, 0),
+        };
+        let mut prev = match range.start {
+            _ if !self.pairs => None,
+            1 => Some(first.clone()),
+            i => {
+                let f = self.src.read(i - 1)?;
+                let p = plough_state(&f, self.ss)?;
+                Some((f, p))
+            }
+        };
+        let (mut frame, mut out) = (Frame::default(), Samples::default());
+        for i in range {
+            if self.failed.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            self.src.read_into(i, &mut frame)?;
+            let plough = plough_state(&frame, self.ss)?;
+            match &mut prev {
+                Some((a, pa)) => {
+                    pair_samples_into(a, &frame, (pa, &plough), self.ss, &mut out)?;
+                    std::mem::swap(a, &mut frame);
+                    *pa = plough;
                 }
-                Ok(c)
-            })
-            .try_reduce(|| (0, 0, 0), |x, y| Ok((x.0 + y.0, x.1 + y.1, x.2 + y.2)))
-            .map_err(|e: SampleError| anyhow::anyhow!(e))
-    }
-
-    /// The binned field: the binners merged in slot order.
-    fn finish(self) -> BinnedField {
-        let mut binners = self.binners.into_iter();
-        let first = binners.next().expect("a batch holds a binner");
-        binners.fold(first, Binner::merge).finish()
+                None => out = frame_samples(&frame, &plough, self.ss)?,
+            }
+            let t = out.samples.first().map_or((self.time)(i), |x| x.t);
+            part.binner.add_pair(i as u64, t, &out.samples);
+            part.counts = tally(part.counts, &out);
+            part.plough.push(plough);
+            self.bar.inc(1);
+        }
+        Ok(Some(part))
     }
 }
 
@@ -472,6 +434,62 @@ mod tests {
             checked += 1;
         }
         assert!(checked > 10);
+    }
+
+    #[test]
+    fn parts_cover_the_range_in_order_with_sizes_within_one() {
+        for (len, parts) in [(1, 4), (3, 4), (4, 4), (99, 4), (100, 3), (7, 1), (0, 2)] {
+            let ranges = split(1..1 + len, parts);
+            assert_eq!(ranges.len(), parts.min(len));
+            let mut next = 1;
+            for r in &ranges {
+                assert_eq!(r.start, next);
+                next = r.end;
+            }
+            assert_eq!(next, 1 + len);
+            let sizes: Vec<usize> = ranges.iter().map(|r| r.len()).collect();
+            let (lo, hi) = (sizes.iter().min(), sizes.iter().max());
+            assert!(hi.zip(lo).is_none_or(|(h, l)| h - l <= 1), "{sizes:?}");
+        }
+    }
+
+    /// Frames in memory, one of which cannot be read.
+    struct Failing(Vec<Frame>, usize);
+
+    impl FrameSource for Failing {
+        fn len(&self) -> usize {
+            self.0.len()
+        }
+        fn timestep(&self, i: usize) -> u64 {
+            self.0[i].timestep
+        }
+        fn read(&self, i: usize) -> anyhow::Result<Frame> {
+            anyhow::ensure!(i != self.1, "frame {i} is bad");
+            Ok(self.0[i].clone())
+        }
+    }
+
+    #[test]
+    fn a_frame_that_cannot_be_read_ends_the_run_with_its_error() {
+        let scene = Scene {
+            dt: 0.01,
+            ..Scene::default()
+        };
+        let frames: Vec<Frame> = (0..40)
+            .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0, 1.0]]))
+            .collect();
+        let cs = CollectSettings {
+            h: 0.5,
+            source: VelocitySource::Displacement,
+            developing: false,
+            region: None,
+            from_time: None,
+        };
+        for bad in [0, 1, 17, 39] {
+            let err = collect(&Failing(frames.clone(), bad), &scene, &cs).unwrap_err();
+            assert_eq!(err.to_string(), format!("frame {bad} is bad"));
+        }
+        assert!(collect(&Failing(frames, 40), &scene, &cs).is_ok());
     }
 
     #[test]
