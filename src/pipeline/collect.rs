@@ -191,7 +191,8 @@ pub fn collect_with(
         .map(|range| job.run(range, &first))
         .collect::<Vec<_>>();
     let mut plough = vec![first_plough];
-    // The first part that failed names its error; the parts after it may have stopped.
+    // The first part (in time order) that failed names its error; others may have stopped
+    // early because of it (`None`).
     for part in parts {
         let Some(part) = part? else {
             continue;
