@@ -377,6 +377,17 @@ mod tests {
     use super::*;
     use crate::kinematics::samples::tests::frame;
 
+    /// Eq. 4.1 samples in one window on a grid of h = 0.5, every frame kept.
+    fn steady_by_displacement() -> CollectSettings {
+        CollectSettings {
+            h: 0.5,
+            source: VelocitySource::Displacement,
+            developing: false,
+            region: None,
+            from_time: None,
+        }
+    }
+
     /// A lattice in rigid translation plus simple shear, the plough moving at v_c: every node
     /// holds the imposed velocity averaged over the same samples.
     #[test]
@@ -400,13 +411,7 @@ mod tests {
                 frame(10 * n, &pos, &[[1.0 + t, 1.0], [0.9 + t, 1.2]])
             })
             .collect();
-        let cs = CollectSettings {
-            h: 0.5,
-            source: VelocitySource::Displacement,
-            developing: false,
-            region: None,
-            from_time: None,
-        };
+        let cs = steady_by_displacement();
         let c = collect(&frames, &scene, &cs).unwrap();
         assert_eq!((c.frames, c.grains, c.samples), (6, 160, 800));
         assert!(c.warnings.is_empty(), "{:?}", c.warnings);
@@ -479,13 +484,7 @@ mod tests {
         let frames: Vec<Frame> = (0..40)
             .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0, 1.0]]))
             .collect();
-        let cs = CollectSettings {
-            h: 0.5,
-            source: VelocitySource::Displacement,
-            developing: false,
-            region: None,
-            from_time: None,
-        };
+        let cs = steady_by_displacement();
         for bad in [0, 1, 17, 39] {
             let err = collect(&Failing(frames.clone(), bad), &scene, &cs).unwrap_err();
             assert_eq!(err.to_string(), format!("frame {bad} is bad"));
@@ -503,13 +502,7 @@ mod tests {
         let frames: Vec<Frame> = (0..3)
             .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0 + 0.1 * n as f64, 1.0]]))
             .collect();
-        let cs = CollectSettings {
-            h: 0.5,
-            source: VelocitySource::Displacement,
-            developing: false,
-            region: None,
-            from_time: None,
-        };
+        let cs = steady_by_displacement();
         let c = collect(&frames, &scene, &cs).unwrap();
         assert!(
             c.warnings.iter().any(|w| w.contains("strays")),
