@@ -244,7 +244,9 @@ impl Block {
         s: &Sample,
         max: usize,
     ) -> Result<(), (u128, u128)> {
-        self.cover(i, i, j, j, max)?;
+        if !self.contains(i, j) {
+            self.cover(i, i, j, j, max)?;
+        }
         let (ix, jy) = ((i - self.i0) as usize, (j - self.j0) as usize);
         let k = jy * self.nx + ix;
         self.cells[k].add(s);
@@ -340,22 +342,22 @@ fn node_of(v: f64, h: f64) -> i64 {
     i.saturating_sub(i64::from((i as f64) > t))
 }
 
-/// Node bounds (i0, i1, j0, j1) of some samples, if any.
-fn node_bounds<'a>(
-    samples: impl Iterator<Item = &'a Sample>,
-    h: f64,
-) -> Option<(i64, i64, i64, i64)> {
-    let mut b: Option<(f64, f64, f64, f64)> = None;
+/// The samples' extent [XMIN, XMAX, YMIN, YMAX], if any; all NaN when a coordinate is NaN, so
+/// that no region holds it.
+pub fn extent(samples: &[Sample]) -> Option<[f64; 4]> {
+    let first = samples.first()?;
+    let (mut e, mut nan) = ([first.x, first.x, first.y, first.y], false);
     for s in samples {
-        b = Some(match b {
-            None => (s.x, s.x, s.y, s.y),
-            Some((x0, x1, y0, y1)) => (x0.min(s.x), x1.max(s.x), y0.min(s.y), y1.max(s.y)),
-        });
+        e = [e[0].min(s.x), e[1].max(s.x), e[2].min(s.y), e[3].max(s.y)];
+        nan |= s.x.is_nan() | s.y.is_nan();
     }
-    b.map(|(x0, x1, y0, y1)| {
-        let n = |v| node_index(v, h);
-        (n(x0), n(x1), n(y0), n(y1))
-    })
+    Some(if nan { [f64::NAN; 4] } else { e })
+}
+
+/// Node bounds (i0, i1, j0, j1) of an extent.
+fn node_bounds([x0, x1, y0, y1]: [f64; 4], h: f64) -> (i64, i64, i64, i64) {
+    let n = |v| node_index(v, h);
+    (n(x0), n(x1), n(y0), n(y1))
 }
 
 /// Accumulates samples, pair by pair, into per-window blocks; merge per-thread binners with
@@ -390,13 +392,27 @@ impl Binner {
     /// Adds the samples of frame pair number `pair` (a unique sequence number), all at time
     /// `t` (the pair's midpoint); an error when the grid would pass [`MAX_NODES`].
     pub fn add_pair(&mut self, pair: u64, t: f64, samples: &[Sample]) -> Result<(), GridTooLarge> {
+        self.add_pair_within(pair, t, samples, extent(samples))
+    }
+
+    /// [`Binner::add_pair`] for samples whose [`extent`] the caller has measured already.
+    pub fn add_pair_within(
+        &mut self,
+        pair: u64,
+        t: f64,
+        samples: &[Sample],
+        extent: Option<[f64; 4]>,
+    ) -> Result<(), GridTooLarge> {
         let h = self.settings.h;
         let max = self.max_block();
         let w = self.settings.windows.of(t);
         let block = &mut self.blocks[w];
         block.pairs += 1;
-        let grown = match node_bounds(samples.iter(), h) {
-            Some((i0, i1, j0, j1)) => block.cover(i0, i1, j0, j1, max),
+        let grown = match extent.filter(|e| !e[0].is_nan()) {
+            Some(e) => {
+                let (i0, i1, j0, j1) = node_bounds(e, h);
+                block.cover(i0, i1, j0, j1, max)
+            }
             None => Ok(()),
         };
         let added = grown.and_then(|()| {
@@ -571,6 +587,15 @@ mod tests {
         assert_eq!(p[at(-30)], 4.0);
         assert!(p[at(30)].is_nan() && w.count[at(30)] == 1);
         assert!(p[at(1)].is_nan() && w.count[at(1)] == 0);
+    }
+
+    #[test]
+    fn extent_bounds_the_samples_and_no_region_holds_a_nan() {
+        let s = [sample(1.0, -2.0, 0.0, 0.0), sample(-3.0, 4.0, 0.0, 0.0)];
+        assert_eq!(extent(&s), Some([-3.0, 1.0, -2.0, 4.0]));
+        assert_eq!(extent(&[]), None);
+        let e = extent(&[s[0].clone(), sample(0.0, f64::NAN, 0.0, 0.0)]).unwrap();
+        assert!(e.iter().all(|v| v.is_nan()), "{e:?}");
     }
 
     #[test]

@@ -12,7 +12,7 @@
 
 use crate::dump::{Frame, SimBox};
 use crate::grid::BinnedField;
-use crate::grid::bin::{BinSettings, Binner, MAX_WINDOWS, Windows};
+use crate::grid::bin::{BinSettings, Binner, MAX_WINDOWS, Windows, extent};
 use crate::kinematics::samples::{
     PloughState, Sample, SampleSettings, Samples, VelocitySource, frame_samples, pair_samples_into,
     plough_state,
@@ -197,9 +197,9 @@ pub fn collect_with(
     if !pairs_needed {
         let mut s = frame_samples(&first, &first_plough, &ss)?;
         let r = region.at(&first.sim_box, first_plough.tip, ss.plane);
-        strays.drop_outside(&mut s.samples, r, 0);
+        let e = strays.drop_outside(&mut s.samples, r, 0);
         counts = tally(counts, &s);
-        binner.add_pair(0, first_plough.t, &s.samples)?;
+        binner.add_pair_within(0, first_plough.t, &s.samples, e)?;
     }
     bar.inc(1);
     let first = (first, first_plough);
@@ -323,17 +323,27 @@ struct Strays {
 }
 
 impl Strays {
-    /// Drops the samples of frame (pair ending at) `frame` outside `r`, counting them.
-    fn drop_outside(&mut self, samples: &mut Vec<Sample>, r: [f64; 4], frame: usize) {
+    /// Drops the samples of frame (pair ending at) `frame` outside `r`, counting them; the
+    /// [`extent`] of those kept. One pass over the samples when none strays.
+    fn drop_outside(
+        &mut self,
+        samples: &mut Vec<Sample>,
+        r: [f64; 4],
+        frame: usize,
+    ) -> Option<[f64; 4]> {
+        let e = extent(samples)?;
         let [x0, x1, y0, y1] = r;
+        if e[0] >= x0 && e[1] <= x1 && e[2] >= y0 && e[3] <= y1 {
+            return Some(e);
+        }
         let inside = |s: &Sample| s.x >= x0 && s.x <= x1 && s.y >= y0 && s.y <= y1;
-        let Some(s) = samples.iter().find(|s| !inside(s)) else {
-            return;
-        };
-        self.first.get_or_insert((s.id, frame, s.x, s.y));
+        if let Some(s) = samples.iter().find(|s| !inside(s)) {
+            self.first.get_or_insert((s.id, frame, s.x, s.y));
+        }
         let before = samples.len();
         samples.retain(inside);
         self.count += (before - samples.len()) as u64;
+        extent(samples)
     }
 
     /// These strays followed by a later part's.
@@ -455,9 +465,9 @@ impl Job<'_> {
                     self.region.at(&frame.sim_box, plough.tip, plane)
                 }
             };
-            part.strays.drop_outside(&mut out.samples, region, i);
+            let e = part.strays.drop_outside(&mut out.samples, region, i);
             let t = out.samples.first().map_or((self.time)(i), |x| x.t);
-            part.binner.add_pair(i as u64, t, &out.samples)?;
+            part.binner.add_pair_within(i as u64, t, &out.samples, e)?;
             part.counts = tally(part.counts, &out);
             part.plough.push(plough);
             self.bar.inc(1);
