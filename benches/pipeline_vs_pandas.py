@@ -12,7 +12,10 @@ Timed, interleaved, PASSES times each (default 3), medians quoted:
 - `espm-post DIR --out TMP` (release build, RAYON_NUM_THREADS=2): wall, and CPU (user + sys)
   and peak RSS from GNU time (`apt-get install time`);
 - pandas.read_csv(sep=' ', engine='c', skiprows=9, header=None) over the same files, parse
-  only, in 1 process and in 2 processes (a warm pool, one file per task): wall and CPU.
+  only, in 1 process and in 2 processes (a warm pool, one file per task): wall and CPU; once
+  with every column, and once like for like: `usecols` the columns espm-post converts on this
+  scene (id, type, x, y, fx, fy, radius; see `dump::columns::Wanted`). The pool is built and
+  warmed before the first timed pass.
 Prints MB/s, grain-frames/s, the wall and CPU ratios and espm's peak memory.
 
 Usage: python3 benches/pipeline_vs_pandas.py   (env: ESPM_BENCH_DIR, PASSES, ESPM_POST)
@@ -182,17 +185,28 @@ def run_espm(binary, out):
     return wall, float(user) + float(sys_s), float(peak_kb) / 1024, p.stdout
 
 
-def parse(path):
-    """pandas' parse of one file: (rows, CPU s of this process)."""
+# The columns espm-post converts on the bench's scene (plane xy, the plough's forces):
+# id type x y fx fy radius of `id type x y z vx vy vz fx fy fz radius`.
+USECOLS = [0, 1, 2, 3, 8, 9, 11]
+
+
+def parse(path, usecols=None):
+    """pandas' parse of one file (every column, or `usecols`): (rows, CPU s of this process)."""
     c = time.process_time()
-    rows = len(pd.read_csv(path, sep=" ", engine="c", skiprows=9, header=None))
+    rows = len(pd.read_csv(path, sep=" ", engine="c", skiprows=9, header=None,
+                           usecols=usecols))
     return rows, time.process_time() - c
 
 
-def run_pandas(files, pool):
+def parse_used(path):
+    """`parse` of the columns espm-post converts."""
+    return parse(path, USECOLS)
+
+
+def run_pandas(files, pool, parser=parse):
     """One pandas pass, in this process or over `pool`: (wall s, CPU s, rows)."""
     t = time.perf_counter()
-    res = list(map(parse, files)) if pool is None else pool.map(parse, files, chunksize=1)
+    res = list(map(parser, files)) if pool is None else pool.map(parser, files, chunksize=1)
     wall = time.perf_counter() - t
     return wall, sum(r[1] for r in res), sum(r[0] for r in res)
 
@@ -203,16 +217,19 @@ def main():
     files = sorted(glob.glob(os.path.join(DIR, "plough.*.txt")))
     mb = sum(os.path.getsize(f) for f in files) / 1e6
     out = tempfile.mkdtemp(prefix="espm-bench-out-")
-    runs = {"espm-post (2 threads)": [], "pandas, 1 process": [], "pandas, 2 processes": []}
+    baselines = [("pandas, 1 process", None, parse), ("pandas, 2 processes", "pool", parse),
+                 ("pandas usecols, 1 process", None, parse_used),
+                 ("pandas usecols, 2 processes", "pool", parse_used)]
+    runs = {"espm-post (2 threads)": [], **{name: [] for name, _, _ in baselines}}
     peaks, summary, grain_frames = [], "", 0
     with multiprocessing.Pool(2) as pool:
-        pool.map(parse, files[:2])  # warm: imports done, files cached
+        pool.map(parse_used, files[:2])  # warm: imports done, files cached
         for _ in range(PASSES):
             wall, cpu, peak, summary = run_espm(binary, out)
             runs["espm-post (2 threads)"].append((wall, cpu))
             peaks.append(peak)
-            for name, p in (("pandas, 1 process", None), ("pandas, 2 processes", pool)):
-                wall, cpu, grain_frames = run_pandas(files, p)
+            for name, p, parser in baselines:
+                wall, cpu, grain_frames = run_pandas(files, pool if p else None, parser)
                 runs[name].append((wall, cpu))
     shutil.rmtree(out, ignore_errors=True)
     print(summary.rstrip())
@@ -220,11 +237,11 @@ def main():
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in runs.items()}
     for name, (wall, cpu) in med.items():
-        print(f"{name:24s} wall {wall:7.3f} s {mb / wall:8.1f} MB/s "
+        print(f"{name:28s} wall {wall:7.3f} s {mb / wall:8.1f} MB/s "
               f"{grain_frames / wall:10.4g} grain-frames/s   CPU {cpu:7.3f} s "
               f"({mb / cpu:6.1f} MB per CPU s)")
     ew, ec = med["espm-post (2 threads)"]
-    for name in ("pandas, 1 process", "pandas, 2 processes"):
+    for name, _, _ in baselines:
         pw, pc = med[name]
         print(f"espm-post vs {name}: wall {pw / ew:.2f}x, CPU {pc / ec:.2f}x")
     print(f"espm-post peak RSS: median {statistics.median(peaks):.1f} MB, max {max(peaks):.1f} MB")
