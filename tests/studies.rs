@@ -2,6 +2,7 @@
 //! tables have their columns and finite numbers, the plots are written, the sweep shares the
 //! settled bed between speeds and reuses complete runs.
 
+use clap::ValueEnum;
 use espm::dem::RunOptions;
 use espm::scene::Scene;
 use espm::studies::knobs::{Knob, KnobPlan, knob_study};
@@ -299,6 +300,35 @@ fn tradeoff_measures_cost_and_deviation_from_the_finest_run() {
     assert!(out.join("beds").is_dir());
     assert!(t.rows.iter().all(|r| r.settle_cpu > 0.0));
     assert!(t.answer.contains("ESPM") && t.answer.contains("DEM"));
+    // every method is measured on the same dumps, F_x and F_y one by one, and answered for
+    for m in espm::scene::Method::value_variants() {
+        let name = m.name();
+        for c in ["fx", "fy", "vs_dem"] {
+            assert_finite(&csv, &[&format!("{name}_{c}")]);
+        }
+        for c in ["dev_fx", "dev_fy"] {
+            let dev = t.table.column(&format!("{name}_{c}")).unwrap();
+            assert_eq!(
+                dev[0],
+                Some(0.0),
+                "{name}_{c}: the reference against itself"
+            );
+        }
+        let rows: Vec<f64> = t
+            .rows
+            .iter()
+            .map(|r| r.methods.iter().find(|x| x.0 == *m).unwrap().1.fx.mean)
+            .collect();
+        assert_eq!(
+            t.table.column(&format!("{name}_fx")).unwrap(),
+            rows.iter().map(|&v| Some(v)).collect::<Vec<_>>()
+        );
+        assert!(
+            t.answer.contains(&format!("- ESPM `{name}`")),
+            "{}",
+            t.answer
+        );
+    }
     // the grid variant's DEM force is the reference's: never the DEM answer
     let dem_line = t.answer.lines().find(|l| l.starts_with("- DEM")).unwrap();
     assert!(!dem_line.contains("grid"), "{dem_line}");

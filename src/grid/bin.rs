@@ -594,7 +594,7 @@ mod tests {
         let s = [sample(1.0, -2.0, 0.0, 0.0), sample(-3.0, 4.0, 0.0, 0.0)];
         assert_eq!(extent(&s), Some([-3.0, 1.0, -2.0, 4.0]));
         assert_eq!(extent(&[]), None);
-        let e = extent(&[s[0].clone(), sample(0.0, f64::NAN, 0.0, 0.0)]).unwrap();
+        let e = extent(&[s[0], sample(0.0, f64::NAN, 0.0, 0.0)]).unwrap();
         assert!(e.iter().all(|v| v.is_nan()), "{e:?}");
     }
 

@@ -10,6 +10,9 @@
 //! - grid (`--grids`, default 1.0): the reference run's dumps on a coarser grid (no new DEM
 //!   run; its DEM cost is the reference's).
 //!
+//! Every run is post-processed with each ESPM method (`scene::Method`: `paper` and the named
+//! presets) on the same binned dumps, so the trade is measured for each method alike.
+//!
 //! Cost: process CPU seconds (all threads; `cpu`), split into settling the bed (each bed is
 //! settled once per study, in `OUT/beds`, so every row's settling cost is measured and not
 //! hidden by an earlier cache), ploughing, and post-processing (reading, binning, smoothing,
@@ -17,9 +20,13 @@
 //! with F = (F_x, F_y) the mean over time windows, for ESPM and for the direct DEM force; and
 //! each run's own noise, the spread over its windows relative to |F|.
 //!
+//! Besides the vector deviation, each method's F_x and F_y are compared one by one with the
+//! reference's (`<method>_dev_fx`, `_dev_fy`), and with the same run's direct DEM force
+//! (`<method>_vs_dem`, the vector deviation).
+//!
 //! Outputs in OUT: `tradeoff.csv`, `tradeoff.md` (the table and the answer: the cheapest run
-//! within 10% of the reference, for ESPM and for DEM), `tradeoff.png`/`.svg` (error against
-//! CPU seconds).
+//! whose F_x and F_y are both within 10% of the reference's, for each ESPM method and for
+//! DEM), `tradeoff.png`/`.svg` (error against CPU seconds).
 
 use super::cpu::Cost;
 use super::post::{self, Averaging, ForceSummary};
@@ -30,8 +37,9 @@ use super::{StudyError, short};
 use crate::dem::RunOptions;
 use crate::dem::bed::bed_key;
 use crate::plot::{Labels, scatter};
-use crate::scene::Scene;
+use crate::scene::{Method, Scene};
 use crate::util::fs::write_atomic;
+use clap::ValueEnum;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -139,6 +147,8 @@ pub struct TradeRow {
     pub plough_cpu: f64,
     pub post: Cost,
     pub forces: ForceSummary,
+    /// The ESPM force of every method on this run's binned dumps, in `Method` order.
+    pub methods: Vec<(Method, super::post::Forces)>,
 }
 
 impl TradeRow {
@@ -195,6 +205,7 @@ pub fn tradeoff(plan: &TradeoffPlan) -> anyhow::Result<Tradeoff> {
         }
         let dump = post::open(&dir, &post_scene, c.grid, &plan.avg)?;
         let (solved, forces) = post::solve(&dump, &post_scene)?;
+        let methods = each_method(&dump, &post_scene)?;
         let plough_cpu = if c.dumps_of.is_some() {
             0.0
         } else {
@@ -211,6 +222,7 @@ pub fn tradeoff(plan: &TradeoffPlan) -> anyhow::Result<Tradeoff> {
             },
             run,
             forces,
+            methods,
         });
     }
     let table = trade_table(&rows);
@@ -231,6 +243,28 @@ pub fn tradeoff(plan: &TradeoffPlan) -> anyhow::Result<Tradeoff> {
         answer,
         outputs,
     })
+}
+
+/// The ESPM force of `run` with each method.
+fn each_method(
+    run: &crate::pipeline::BinnedRun,
+    scene: &Scene,
+) -> anyhow::Result<Vec<(Method, super::post::Forces)>> {
+    Method::value_variants()
+        .iter()
+        .map(|&m| {
+            let mut s = scene.clone();
+            s.espm.method = m;
+            Ok((m, post::solve(run, &s)?.1.espm))
+        })
+        .collect()
+}
+
+/// The larger of |a_x − b_x| / |b_x| and |a_y − b_y| / |b_y| (`None` when a component of b
+/// vanishes): F_x and F_y each within it.
+pub fn component_deviation(a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+    let (dx, dy) = component_deviations(a, b);
+    Some(dx?.max(dy?))
 }
 
 /// |a − b| / |b| for force vectors (`None` when b vanishes).
@@ -278,12 +312,17 @@ pub fn trade_table(rows: &[TradeRow]) -> Table {
         "dem_fy",
         "dem_dev",
         "dem_noise",
+        "dem_dev_fxfy",
     ]);
+    for (m, _) in rows.first().map_or(&[][..], |r| &r.methods[..]) {
+        let per = ["fx", "fy", "dev_fx", "dev_fy", "vs_dem"];
+        t.header.extend(per.map(|c| format!("{}_{c}", m.name())));
+    }
     for r in rows {
         let (de, dd) = deviations(r, &rows[0]);
         let v = &r.coarse.variant;
         let dem = r.forces.dem;
-        t.push(vec![
+        let mut row = vec![
             Cell::from(r.coarse.label.as_str()),
             v.diameter_scale.into(),
             r.travel.into(),
@@ -304,47 +343,112 @@ pub fn trade_table(rows: &[TradeRow]) -> Table {
             dem.map(|d| d.fy.mean).into(),
             dd.into(),
             dem.as_ref().and_then(noise).into(),
-        ]);
+            dem_component_deviation(r, &rows[0]).into(),
+        ];
+        for (k, (_, f)) in r.methods.iter().enumerate() {
+            let v = f.vector();
+            let at = |rk: &TradeRow| component_deviations(v, rk.methods[k].1.vector());
+            let (dx, dy) = at(&rows[0]);
+            let vs_dem = dem.and_then(|d| deviation(v, d.vector()));
+            row.extend([
+                v[0].into(),
+                v[1].into(),
+                dx.into(),
+                dy.into(),
+                vs_dem.into(),
+            ]);
+        }
+        t.push(row);
     }
     t
 }
 
-/// The cheapest run within `tol` of the reference, for ESPM and for DEM, in words. For DEM
-/// the grid variants are left out: their DEM force is the reference's by construction.
+/// |ΔF_x| / |F_x| and |ΔF_y| / |F_y| of `a` against `b` (`None` where b's vanishes).
+fn component_deviations(a: [f64; 2], b: [f64; 2]) -> (Option<f64>, Option<f64>) {
+    let rel = |k: usize| (b[k] != 0.0).then(|| (a[k] - b[k]).abs() / b[k].abs());
+    (rel(0), rel(1))
+}
+
+/// [`component_deviation`] of the direct DEM force from the reference's.
+fn dem_component_deviation(r: &TradeRow, reference: &TradeRow) -> Option<f64> {
+    component_deviation(r.forces.dem?.vector(), reference.forces.dem?.vector())
+}
+
+/// How far a row's force is from the reference's, F_x and F_y taken one by one: each ESPM
+/// method's (by index into `methods`), or the direct DEM's.
+#[derive(Debug, Clone, Copy)]
+enum Measure {
+    Espm(usize),
+    Dem,
+}
+
+impl Measure {
+    /// Every measure of these rows: each method, then the DEM.
+    fn all(rows: &[TradeRow]) -> Vec<Measure> {
+        let methods = rows.first().map_or(0, |r| r.methods.len());
+        (0..methods)
+            .map(Measure::Espm)
+            .chain([Measure::Dem])
+            .collect()
+    }
+
+    fn name(self, rows: &[TradeRow]) -> String {
+        match self {
+            Measure::Espm(k) => format!("ESPM `{}`", rows[0].methods[k].0.name()),
+            Measure::Dem => "DEM".into(),
+        }
+    }
+
+    /// The deviation of `r` from the reference; `None` for a grid variant's DEM force, which
+    /// is the reference's by construction.
+    fn of(self, r: &TradeRow, rows: &[TradeRow]) -> Option<f64> {
+        match self {
+            Measure::Espm(k) => {
+                component_deviation(r.methods[k].1.vector(), rows[0].methods[k].1.vector())
+            }
+            Measure::Dem if r.coarse.dumps_of.is_some() => None,
+            Measure::Dem => dem_component_deviation(r, &rows[0]),
+        }
+    }
+}
+
+/// The cheapest run whose F_x and F_y are both within `tol` of the reference's, for each ESPM
+/// method and for DEM, in words, one line each.
 pub fn answer(rows: &[TradeRow], tol: f64) -> String {
-    let pick = |which: usize| {
-        rows.iter()
-            .skip(1)
-            .filter(|r| which == 0 || r.coarse.dumps_of.is_none())
-            .filter(|r| {
-                let d = deviations(r, &rows[0]);
-                [d.0, d.1][which].is_some_and(|d| d <= tol)
-            })
-            .min_by(|a, b| a.total_cpu(rows).total_cmp(&b.total_cpu(rows)))
-    };
     let reference = rows[0].total_cpu(rows);
-    let line = |name: &str, which: usize| match pick(which) {
-        Some(r) => format!(
-            "- {name}: `{}` is within {:.0}% of the reference at {:.1} CPU s ({:.0}% of the \
-             reference's {:.1} s).",
-            r.coarse.label,
-            tol * 100.0,
-            r.total_cpu(rows),
-            100.0 * r.total_cpu(rows) / reference.max(1e-12),
-            reference
-        ),
-        None => format!(
-            "- {name}: no coarser run is within {:.0}% of the reference ({reference:.1} CPU s).",
-            tol * 100.0
-        ),
+    let line = |m: Measure| {
+        let pick = rows
+            .iter()
+            .skip(1)
+            .filter(|r| m.of(r, rows).is_some_and(|d| d <= tol))
+            .min_by(|a, b| a.total_cpu(rows).total_cmp(&b.total_cpu(rows)));
+        match pick {
+            Some(r) => format!(
+                "- {}: `{}` gives F_x and F_y within {:.0}% of the reference at {:.1} CPU s \
+                 ({:.0}% of the reference's {:.1} s, {:.1}x cheaper).",
+                m.name(rows),
+                r.coarse.label,
+                tol * 100.0,
+                r.total_cpu(rows),
+                100.0 * r.total_cpu(rows) / reference.max(1e-12),
+                reference,
+                reference / r.total_cpu(rows).max(1e-12),
+            ),
+            None => format!(
+                "- {}: no coarser run gives F_x and F_y within {:.0}% of the reference \
+                 ({reference:.1} CPU s).",
+                m.name(rows),
+                tol * 100.0
+            ),
+        }
     };
+    let lines: Vec<String> = Measure::all(rows).into_iter().map(line).collect();
     format!(
-        "Cheapest run within {:.0}% of the finest force:\n\n{}\n{}\n\nNoise of the reference \
-         (spread over its windows / |F|): ESPM {}, DEM {}; deviations below it are not \
-         resolved.\n",
+        "Cheapest run within {:.0}% of the finest force (F_x and F_y each):\n\n{}\n\nNoise of \
+         the reference (spread over its windows / |F|): ESPM {}, DEM {}; deviations below it \
+         are not resolved.\n",
         tol * 100.0,
-        line("ESPM", 0),
-        line("DEM", 1),
+        lines.join("\n"),
         pct(noise(&rows[0].forces.espm)),
         pct(rows[0].forces.dem.as_ref().and_then(noise)),
     )
@@ -355,28 +459,28 @@ fn pct(v: Option<f64>) -> String {
 }
 
 fn plot(plan: &TradeoffPlan, rows: &[TradeRow]) -> anyhow::Result<Vec<PathBuf>> {
-    let pts = |which: usize| -> Vec<(f64, f64, String)> {
-        rows.iter()
-            .filter(|r| which == 0 || r.coarse.dumps_of.is_none())
-            .filter_map(|r| {
-                let d = deviations(r, &rows[0]);
-                [d.0, d.1][which].map(|e| (r.total_cpu(rows), 100.0 * e, r.coarse.label.clone()))
-            })
-            .collect()
-    };
+    let series: Vec<_> = Measure::all(rows)
+        .into_iter()
+        .map(|m| {
+            let pts = rows
+                .iter()
+                .filter_map(|r| {
+                    let e = m.of(r, rows)?;
+                    Some((r.total_cpu(rows), 100.0 * e, r.coarse.label.clone()))
+                })
+                .collect();
+            (m.name(rows).replace('`', ""), pts)
+        })
+        .collect();
     let labels = Labels {
         title: format!(
             "Cost against the force's deviation from the finest run (v_c = {})",
             plan.scene.plough.speed
         ),
         x: "CPU time (s, all threads: settling + ploughing + post-processing)".into(),
-        y: "|F − F_finest| / |F_finest| (%)".into(),
+        y: "max(|ΔF_x| / |F_x|, |ΔF_y| / |F_y|) from the finest run (%)".into(),
     };
-    scatter(
-        &plan.out.join("tradeoff"),
-        &labels,
-        &[("ESPM".to_string(), pts(0)), ("DEM".to_string(), pts(1))],
-    )
+    scatter(&plan.out.join("tradeoff"), &labels, &series)
 }
 
 #[cfg(test)]
