@@ -8,6 +8,7 @@ use super::report::mean_force;
 use super::run::Plan;
 use crate::kinematics::diff::EdgeOrder;
 use crate::kinetics::force::ForceComponents;
+use crate::plot::{Knob, Panel};
 use crate::scene::{Scene, Spar};
 use serde::Serialize;
 
@@ -126,26 +127,79 @@ fn one(run: &BinnedRun, m: &Move, base_rho: f64) -> anyhow::Result<ForceComponen
     )?))
 }
 
-/// The tornado chart of the F_x changes: a pair of bars per knob.
+/// The tornado's panels: the change of F_x and of F_y, each knob with its settings in the
+/// order run (a failed variant has no value).
+fn panels(variants: &[Variant]) -> [Panel; 2] {
+    let mut knobs: Vec<(&str, Vec<&Variant>)> = Vec::new();
+    for v in variants {
+        match knobs.iter_mut().find(|k| k.0 == v.knob) {
+            Some(k) => k.1.push(v),
+            None => knobs.push((v.knob, vec![v])),
+        }
+    }
+    let panel = |name: &str, change: fn(&Variant) -> Option<f64>| Panel {
+        title: name.to_string(),
+        x: format!("change of {name} from the base run (%; + = larger in magnitude)"),
+        knobs: knobs
+            .iter()
+            .map(|(knob, vs)| Knob {
+                name: knob.replace('_', " "),
+                settings: vs.iter().map(|v| (v.setting.clone(), change(v))).collect(),
+            })
+            .collect(),
+    };
+    [
+        panel("F_x", |v| v.change_fx_percent),
+        panel("F_y", |v| v.change_fy_percent),
+    ]
+}
+
+/// The tornado chart of the F_x and F_y changes: a panel each, a bar per setting.
 pub fn tornado(
     out: &std::path::Path,
     variants: &[Variant],
 ) -> anyhow::Result<Vec<std::path::PathBuf>> {
-    let mut bars: Vec<(String, f64, f64)> = Vec::new();
-    for v in variants {
-        let c = v.change_fx_percent.unwrap_or(0.0);
-        match bars.iter_mut().find(|b| b.0.starts_with(v.knob)) {
-            Some(b) => {
-                b.0 = format!("{} / {}", b.0, v.setting);
-                b.2 = c;
-            }
-            None => bars.push((format!("{} {}", v.knob, v.setting), c, 0.0)),
+    crate::plot::tornado(
+        &out.join("sensitivity_tornado"),
+        "Sensitivity of the force to the method's choices",
+        &panels(variants),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn variant(knob: &'static str, setting: &str, fx: Option<f64>, fy: Option<f64>) -> Variant {
+        Variant {
+            knob,
+            setting: setting.into(),
+            espm: None,
+            change_fx_percent: fx,
+            change_fy_percent: fy,
+            error: None,
         }
     }
-    let labels = crate::plot::Labels {
-        title: "Sensitivity of F_x to the method's choices".into(),
-        x: "change of F_x relative to the base run (%; + = larger in magnitude)".into(),
-        y: "choice moved (first setting blue, second red)".into(),
-    };
-    crate::plot::tornado(&out.join("sensitivity_tornado"), &labels, &bars)
+
+    #[test]
+    fn the_tornado_has_an_fx_and_an_fy_series_with_every_setting() {
+        let v = [
+            variant("beta", "0.02", Some(-10.0), Some(4.0)),
+            variant("beta", "0.1", Some(12.0), Some(-3.0)),
+            variant("free_surface", "flat at H", None, None),
+        ];
+        let [fx, fy] = panels(&v);
+        assert_eq!((fx.title.as_str(), fy.title.as_str()), ("F_x", "F_y"));
+        assert_eq!(fx.knobs.len(), 2);
+        assert_eq!(
+            fx.knobs[0].settings,
+            vec![
+                ("0.02".to_string(), Some(-10.0)),
+                ("0.1".to_string(), Some(12.0))
+            ]
+        );
+        assert_eq!(fy.knobs[0].settings[1], ("0.1".to_string(), Some(-3.0)));
+        assert_eq!(fy.knobs[1].name, "free surface");
+        assert_eq!(fy.knobs[1].settings, vec![("flat at H".to_string(), None)]);
+    }
 }

@@ -2,15 +2,23 @@
 //! on every machine): line charts with error bars (force against speed, Fig. 17; profiles,
 //! Fig. 25), maps of grid fields with the plough and the masked region drawn (Figs. 5, 6, 13,
 //! 14, 16), tornado charts of the method's knobs, and labelled scatter plots (cost against
-//! error). Each plot is written to `STEM.png` and `STEM.svg` through temporary names.
+//! error). Each plot is written to `STEM.png` and `STEM.svg` through temporary names. Legends
+//! sit in their own area outside the data (`legend`).
 
 use crate::grid::Grid;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
+mod contour;
 mod field;
-pub use field::{FieldMap, field_map};
+mod legend;
+mod tornado;
+pub use contour::{Segment, contour};
+pub use field::{FieldMap, Overlay, field_map};
+pub use tornado::{Knob, Panel, tornado};
+
+use legend::{Entry, Sample};
 
 const FONT: &str = "sans-serif";
 const SIZE: (u32, u32) = (900, 600);
@@ -52,6 +60,9 @@ fn ensure_font() {
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
+/// A rectangle of pixels: (x range, y range), y downwards.
+type PixelRect = (std::ops::Range<i32>, std::ops::Range<i32>);
+
 /// Something drawn the same way on any backend.
 trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -59,14 +70,20 @@ trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Draws `fig` onto a PNG and an SVG backend, written to `STEM.png` and `STEM.svg`.
+/// Draws `fig` onto a PNG and an SVG backend of the usual size.
 fn render(stem: &Path, fig: &impl Figure) -> anyhow::Result<Vec<PathBuf>> {
+    render_at(stem, SIZE, fig)
+}
+
+/// Draws `fig` onto a PNG and an SVG backend of `size` px, written to `STEM.png` and
+/// `STEM.svg`.
+fn render_at(stem: &Path, size: (u32, u32), fig: &impl Figure) -> anyhow::Result<Vec<PathBuf>> {
     ensure_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
     // plotters encodes the PNG into a file it opens by name: a fresh private path.
     crate::util::fs::write_with(&png, |tmp: &Path| -> anyhow::Result<()> {
-        let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
         fig.draw(&root)
             .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
         root.present()
@@ -74,7 +91,7 @@ fn render(stem: &Path, fig: &impl Figure) -> anyhow::Result<Vec<PathBuf>> {
     })?;
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
         fig.draw(&root)
             .map_err(|e| anyhow::anyhow!("{}: {e}", svg.display()))?;
         root.present()
@@ -122,9 +139,25 @@ pub fn lines(stem: &Path, labels: &Labels, series: &[Series]) -> anyhow::Result<
     )
 }
 
+/// Splits `root` into the chart's area and a legend column on its right wide enough for the
+/// widest entry (at most a third of the width; none without entries).
+fn with_legend_column<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    entries: &[Entry],
+) -> (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>) {
+    let w = root.dim_in_pixel().0;
+    let column = if entries.is_empty() {
+        0
+    } else {
+        (legend::widest(entries) + 24).min(w / 3)
+    };
+    let (chart, legend) = root.split_horizontally(w - column);
+    (chart, legend.margin(64, 0, 4, 0))
+}
+
 /// A white chart over [xs] × [ys] with the title and labelled axes every x–y plot shares.
 fn xy_chart<'a, DB: DrawingBackend>(
-    root: &'a DrawingArea<DB, Shift>,
+    area: &'a DrawingArea<DB, Shift>,
     labels: &Labels,
     xs: (f64, f64),
     ys: (f64, f64),
@@ -132,8 +165,7 @@ fn xy_chart<'a, DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(root)
+    let mut chart = ChartBuilder::on(area)
         .caption(&labels.title, (FONT, 24))
         .margin(16)
         .x_label_area_size(50)
@@ -158,6 +190,24 @@ type XyChart<'a, DB> = ChartContext<
     >,
 >;
 
+/// Where a chart's data and its legend were drawn (pixels).
+#[derive(Debug, Clone)]
+struct Areas {
+    plot: PixelRect,
+    legend: PixelRect,
+}
+
+impl Areas {
+    /// True when the legend shares no pixel with the plot area.
+    fn apart(&self) -> bool {
+        let (a, b) = (&self.plot, &self.legend);
+        let overlap = |p: &std::ops::Range<i32>, q: &std::ops::Range<i32>| {
+            !p.is_empty() && !q.is_empty() && p.start < q.end && q.start < p.end
+        };
+        !(overlap(&a.0, &b.0) && overlap(&a.1, &b.1))
+    }
+}
+
 struct LineFigure<'a> {
     labels: &'a Labels,
     series: &'a [Series],
@@ -170,13 +220,43 @@ impl Figure for LineFigure<'_> {
     where
         DB::ErrorType: 'static,
     {
+        let areas = self.draw_areas(root)?;
+        debug_assert!(areas.apart(), "the legend lies over the data: {areas:?}");
+        Ok(())
+    }
+}
+
+impl LineFigure<'_> {
+    fn entries(&self) -> Vec<Entry> {
+        let colours = PALETTE.iter().cycle();
+        let entry = |(s, c): (&Series, &RGBColor)| Entry {
+            label: s.label.clone(),
+            sample: if s.markers_only {
+                Sample::Marker(*c)
+            } else {
+                Sample::Line(*c, 2)
+            },
+        };
+        self.series.iter().zip(colours).map(entry).collect()
+    }
+
+    fn draw_areas<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<Areas, Box<dyn std::error::Error>>
+    where
+        DB::ErrorType: 'static,
+    {
         let LineFigure {
             labels,
             series,
             xs,
             ys,
         } = *self;
-        let mut chart = xy_chart(root, labels, xs, ys)?;
+        root.fill(&WHITE)?;
+        let entries = self.entries();
+        let (area, legend_area) = with_legend_column(root, &entries);
+        let mut chart = xy_chart(&area, labels, xs, ys)?;
         for (k, s) in series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
             if !s.markers_only {
@@ -185,132 +265,18 @@ impl Figure for LineFigure<'_> {
                     colour.stroke_width(2),
                 ))?;
             }
-            chart
-                .draw_series(s.points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?
-                .label(&s.label)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 4, colour.filled()));
+            chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
             if let Some(err) = &s.errors {
                 chart.draw_series(s.points.iter().zip(err).map(|(p, e)| {
                     ErrorBar::new_vertical(p.0, p.1 - e, p.1, p.1 + e, colour.stroke_width(1), 8)
                 }))?;
             }
         }
-        let points = series.iter().flat_map(|s| s.points.iter().copied());
-        chart
-            .configure_series_labels()
-            .position(legend_corner(points, xs, ys))
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
-        Ok(())
-    }
-}
-
-/// The corner of the plot area holding the fewest points (the outer 40% × 40% of each
-/// side), where the legend hides the least; ties go to the upper right.
-fn legend_corner(
-    points: impl Iterator<Item = (f64, f64)>,
-    xs: (f64, f64),
-    ys: (f64, f64),
-) -> SeriesLabelPosition {
-    let mut count = [0usize; 4]; // upper right, upper left, lower right, lower left
-    for (x, y) in points {
-        let fx = (x - xs.0) / (xs.1 - xs.0);
-        let fy = (y - ys.0) / (ys.1 - ys.0);
-        let (right, left, up, low) = (fx > 0.6, fx < 0.4, fy > 0.6, fy < 0.4);
-        for (k, inside) in [right && up, left && up, right && low, left && low]
-            .into_iter()
-            .enumerate()
-        {
-            count[k] += inside as usize;
-        }
-    }
-    let best = (0..4).min_by_key(|&k| count[k]).unwrap_or(0);
-    [
-        SeriesLabelPosition::UpperRight,
-        SeriesLabelPosition::UpperLeft,
-        SeriesLabelPosition::LowerRight,
-        SeriesLabelPosition::LowerLeft,
-    ][best]
-        .clone()
-}
-
-/// A tornado chart: per knob, the relative change of a result (in %) when the knob moves to
-/// its low and high settings.
-pub fn tornado(
-    stem: &Path,
-    labels: &Labels,
-    bars: &[(String, f64, f64)],
-) -> anyhow::Result<Vec<PathBuf>> {
-    let mut bars = bars.to_vec();
-    bars.sort_by(|a, b| {
-        let w = |t: &(String, f64, f64)| (t.1.abs()).max(t.2.abs());
-        w(a).total_cmp(&w(b))
-    });
-    let xs = range(bars.iter().flat_map(|b| [b.1, b.2, 0.0]));
-    render(
-        stem,
-        &TornadoFigure {
-            labels,
-            bars: &bars,
-            xs,
-        },
-    )
-}
-
-struct TornadoFigure<'a> {
-    labels: &'a Labels,
-    bars: &'a [(String, f64, f64)],
-    xs: (f64, f64),
-}
-
-impl Figure for TornadoFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let TornadoFigure { labels, bars, xs } = *self;
-        root.fill(&WHITE)?;
-        let n = bars.len().max(1) as f64;
-        let mut chart = ChartBuilder::on(root)
-            .caption(&labels.title, (FONT, 24))
-            .margin(16)
-            .x_label_area_size(50)
-            .y_label_area_size(230)
-            .build_cartesian_2d(xs.0..xs.1, -0.5..n - 0.5)?;
-        let names: Vec<String> = bars.iter().map(|b| b.0.clone()).collect();
-        chart
-            .configure_mesh()
-            .x_desc(&labels.x)
-            .y_desc(&labels.y)
-            .y_labels(bars.len())
-            .y_label_formatter(&|y| {
-                let k = y.round();
-                if (y - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < names.len() {
-                    names[k as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 18))
-            .disable_y_mesh()
-            .draw()?;
-        for (k, b) in bars.iter().enumerate() {
-            let y = k as f64;
-            for (v, colour) in [(b.1, PALETTE[0]), (b.2, PALETTE[1])] {
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, y - 0.3), (v, y + 0.3)],
-                    colour.mix(0.8).filled(),
-                )))?;
-            }
-        }
-        chart.draw_series(LineSeries::new(
-            [(0.0, -0.5), (0.0, n - 0.5)],
-            BLACK.stroke_width(1),
-        ))?;
-        Ok(())
+        legend::draw(&legend_area, &entries)?;
+        Ok(Areas {
+            plot: chart.plotting_area().get_pixel_range(),
+            legend: legend_area.get_pixel_range(),
+        })
     }
 }
 
@@ -353,31 +319,30 @@ impl Figure for ScatterFigure<'_> {
             xs,
             ys,
         } = *self;
-        let mut chart = xy_chart(root, labels, xs, ys)?;
-        for (k, (name, pts)) in series.iter().enumerate() {
+        root.fill(&WHITE)?;
+        let entries: Vec<Entry> = series
+            .iter()
+            .zip(PALETTE.iter().cycle())
+            .map(|((name, _), c)| Entry {
+                label: name.clone(),
+                sample: Sample::Marker(*c),
+            })
+            .collect();
+        let (area, legend_area) = with_legend_column(root, &entries);
+        let mut chart = xy_chart(&area, labels, xs, ys)?;
+        for (k, (_, pts)) in series.iter().enumerate() {
             let colour = PALETTE[k % PALETTE.len()];
-            chart
-                .draw_series(
-                    pts.iter()
-                        .map(|p| Circle::new((p.0, p.1), 5, colour.filled())),
-                )?
-                .label(name)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            chart.draw_series(
+                pts.iter()
+                    .map(|p| Circle::new((p.0, p.1), 5, colour.filled())),
+            )?;
             // labels beside their markers (8 px right, 16 px up), not on them
             chart.draw_series(pts.iter().map(|p| {
                 EmptyElement::at((p.0, p.1))
                     + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
             }))?;
         }
-        let points = series.iter().flat_map(|s| s.1.iter().map(|p| (p.0, p.1)));
-        chart
-            .configure_series_labels()
-            .position(legend_corner(points, xs, ys))
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
-        Ok(())
+        legend::draw(&legend_area, &entries)
     }
 }
 
@@ -392,21 +357,39 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_legend_goes_where_the_points_are_not() {
-        // one series along the top, one falling to the lower right (as in the sweep)
-        let falling = [
-            (0.0, 10.0),
-            (1.0, 9.5),
-            (2.0, 9.0),
-            (3.0, 10.0),
-            (3.0, 0.0),
-            (2.0, 4.0),
-        ];
-        let pos = legend_corner(falling.into_iter(), (0.0, 3.0), (0.0, 10.0));
-        assert!(matches!(pos, SeriesLabelPosition::LowerLeft), "{pos:?}");
-        let rising = falling.map(|(x, y)| (x, 10.0 - y));
-        let pos = legend_corner(rising.into_iter(), (0.0, 3.0), (0.0, 10.0));
-        assert!(matches!(pos, SeriesLabelPosition::UpperLeft), "{pos:?}");
+    fn the_legend_lies_outside_the_plot_area() {
+        ensure_font();
+        let series: Vec<Series> = ["ESPM (this crate)", "DEM"]
+            .iter()
+            .map(|name| Series {
+                label: name.to_string(),
+                points: vec![(0.0, 1.0), (1.0, 2.0)],
+                errors: None,
+                markers_only: false,
+            })
+            .collect();
+        let labels = Labels {
+            title: "t".into(),
+            x: "x".into(),
+            y: "y".into(),
+        };
+        let fig = LineFigure {
+            labels: &labels,
+            series: &series,
+            xs: (0.0, 1.0),
+            ys: (0.0, 2.0),
+        };
+        let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        let areas = fig.draw_areas(&root).unwrap();
+        assert!(!areas.legend.0.is_empty() && !areas.plot.0.is_empty());
+        assert!(areas.apart(), "{areas:?}");
+        let crossed = Areas {
+            plot: (0..10, 0..10),
+            legend: (5..20, 9..12),
+        };
+        assert!(!crossed.apart());
+        assert!(areas.legend.0.end - areas.legend.0.start >= legend::widest(&fig.entries()) as i32);
     }
 
     #[test]

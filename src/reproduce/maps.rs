@@ -276,7 +276,7 @@ pub fn run_pressure(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
                     x: axis("X"),
                     y: axis("Y"),
                 },
-                bar: "p (p.u.)".into(),
+                bar: "p, a stress (LJ stress units)".into(),
                 plough: Some((scene.plough.angle_deg, k.force.y_top)),
                 overlays: Vec::new(),
             },
