@@ -3,8 +3,9 @@
 //! boundary |D| = |D|_c as a contour, the free surface).
 //!
 //! A map is drawn at 1:1 aspect (one data unit spans as many pixels along X as along Y, so a
-//! 50° blade looks 50°): the canvas is 1000 px wide and as tall as the field needs. The legend
-//! is a strip under the plot area, the colour bar a column to its right.
+//! 50° blade looks 50°): the canvas is 1000 px wide and as tall as the field needs. Under the
+//! plot area come the colour bar (horizontal, so that a wide, flat field keeps a readable bar)
+//! and the legend, neither over the data.
 //!
 //! The colour range is the 1st–99th percentile of the drawn values (symmetric about 0 for a
 //! field of both signs), and the colour bar says so when it clips: one pressure spike at the
@@ -172,9 +173,13 @@ const PAD: u32 = 14;
 const CAPTION: u32 = 44;
 const X_AXIS: u32 = 48;
 const Y_AXIS: u32 = 70;
-const BAR_COLUMN: u32 = 150;
+/// Room right of the plot area for the last X tick label.
+const RIGHT: u32 = 30;
 const MAX_PLOT_HEIGHT: u32 = 640;
-const MIN_BAR_HEIGHT: u32 = 400;
+/// The colour bar's strip: the bar, its tick labels and its label.
+const BAR_STRIP: u32 = 70;
+/// The colour bar's least width (a narrow plot's bar is wider than the plot).
+const MIN_BAR_WIDTH: u32 = 480;
 
 /// Where a map's parts go (px): the canvas, the plot area's size (1:1 with the data) and the
 /// legend's rows.
@@ -197,7 +202,7 @@ impl FieldMap<'_> {
     fn layout(&self) -> Layout {
         let ((x0, x1), (y0, y1)) = self.extent();
         let (dx, dy) = (x1 - x0, y1 - y0);
-        let wide = (MAP_WIDTH - 2 * PAD - Y_AXIS - BAR_COLUMN) as f64;
+        let wide = (MAP_WIDTH - PAD - Y_AXIS - RIGHT) as f64;
         let (pw, ph) = if wide * dy / dx <= MAX_PLOT_HEIGHT as f64 {
             (wide, wide * dy / dx)
         } else {
@@ -205,9 +210,9 @@ impl FieldMap<'_> {
         };
         let plot = (pw.round().max(1.0) as u32, ph.round().max(1.0) as u32);
         let legend_rows = legend::rows(&self.entries(), plot.0);
-        let below = plot.1 + X_AXIS + 8 + legend_rows * legend::ROW;
+        let below = plot.1 + X_AXIS + BAR_STRIP + 8 + legend_rows * legend::ROW;
         Layout {
-            size: (MAP_WIDTH, CAPTION + below.max(MIN_BAR_HEIGHT) + PAD),
+            size: (MAP_WIDTH, CAPTION + below + PAD),
             plot,
             legend_rows,
         }
@@ -234,6 +239,53 @@ impl FieldMap<'_> {
             self.bar.clone()
         }
     }
+}
+
+/// The parts of a polyline inside the rectangle `[x0, x1] × [y0, y1]` (Liang–Barsky on each
+/// piece): plotters would pin points outside the plot area to its edge and draw along it.
+fn clip(
+    path: &[(f64, f64)],
+    ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut open = false;
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+        let inside = [
+            (-dx, a.0 - x0),
+            (dx, x1 - a.0),
+            (-dy, a.1 - y0),
+            (dy, y1 - a.1),
+        ]
+        .into_iter()
+        .all(|(p, q)| {
+            if p == 0.0 {
+                return q >= 0.0;
+            }
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+            t0 <= t1
+        });
+        if !inside {
+            open = false;
+            continue;
+        }
+        let at = |t: f64| (a.0 + t * dx, a.1 + t * dy);
+        if !open || t0 > 0.0 {
+            out.push(vec![at(t0)]);
+        }
+        if let Some(last) = out.last_mut() {
+            last.push(at(t1));
+        }
+        open = t1 >= 1.0;
+    }
+    out
 }
 
 /// Colours of the overlays, in order (the free surface, the yield boundary).
@@ -275,9 +327,12 @@ impl FieldMap<'_> {
             .set_label_area_size(LabelAreaPosition::Left, Y_AXIS)
             .set_label_area_size(LabelAreaPosition::Bottom, X_AXIS)
             .build_cartesian_2d(x0..x1, y0..y1)?;
+        // about one tick label per 90 px along X and per 45 px along Y
         chart
             .configure_mesh()
             .disable_mesh()
+            .x_labels((lay.plot.0 / 90).max(2) as usize)
+            .y_labels((lay.plot.1 / 45).max(2) as usize)
             .x_desc(&self.labels.x)
             .y_desc(&self.labels.y)
             .label_style((FONT, 15))
@@ -294,31 +349,33 @@ impl FieldMap<'_> {
         )?;
         if let Some((alpha, top)) = self.plough {
             let cot = 1.0 / alpha.to_radians().tan();
-            chart.draw_series(LineSeries::new(
-                [(0.0, 0.0), (-top * cot, top)],
-                BLACK.stroke_width(4),
-            ))?;
+            for piece in clip(&[(0.0, 0.0), (-top * cot, top)], self.extent()) {
+                chart.draw_series(std::iter::once(PathElement::new(
+                    piece,
+                    BLACK.stroke_width(4),
+                )))?;
+            }
         }
         for (k, o) in self.overlays.iter().enumerate() {
             let colour = OVERLAY_COLOURS[k % OVERLAY_COLOURS.len()];
-            for path in &o.paths {
+            for piece in o.paths.iter().flat_map(|p| clip(p, self.extent())) {
                 chart.draw_series(std::iter::once(PathElement::new(
-                    path.clone(),
+                    piece,
                     colour.stroke_width(2),
                 )))?;
             }
         }
+        let under = CAPTION + lay.plot.1 + X_AXIS;
+        let bar = root.clone().shrink(
+            (PAD + Y_AXIS, under),
+            (lay.plot.0.max(MIN_BAR_WIDTH), BAR_STRIP),
+        );
+        self.draw_bar(&bar, scale)?;
         let legend_area = root.clone().shrink(
-            (PAD + Y_AXIS, CAPTION + lay.plot.1 + X_AXIS + 8),
+            (PAD + Y_AXIS, under + BAR_STRIP + 8),
             (lay.plot.0, lay.legend_rows * legend::ROW),
         );
         legend::draw(&legend_area, &self.entries())?;
-        let bar_height = lay.plot.1.max(MIN_BAR_HEIGHT);
-        let bar = root.clone().shrink(
-            (PAD + Y_AXIS + lay.plot.0 + PAD, CAPTION),
-            (BAR_COLUMN, bar_height),
-        );
-        self.draw_bar(&bar, scale)?;
         Ok(Areas {
             plot: chart.plotting_area().get_pixel_range(),
             legend: legend_area.get_pixel_range(),
@@ -334,24 +391,23 @@ impl FieldMap<'_> {
         DB::ErrorType: 'static,
     {
         let mut bar = ChartBuilder::on(area)
-            .margin_right(50)
-            .margin_top(8)
-            .margin_bottom(8)
-            .y_label_area_size(76)
-            .build_cartesian_2d(0.0..1.0, scale.lo..scale.hi)?;
+            .margin_top(6)
+            .margin_right(RIGHT)
+            .x_label_area_size(BAR_STRIP - 24)
+            .build_cartesian_2d(scale.lo..scale.hi, 0.0..1.0)?;
         bar.configure_mesh()
             .disable_mesh()
-            .disable_x_axis()
-            .y_desc(self.bar_label(scale))
+            .disable_y_axis()
+            .x_desc(self.bar_label(scale))
             .label_style((FONT, 13))
-            .axis_desc_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
             .draw()?;
-        let steps = 100;
+        let steps = 200;
         let dv = (scale.hi - scale.lo) / steps as f64;
         bar.draw_series((0..steps).map(|k| {
             let v = scale.lo + k as f64 * dv;
             Rectangle::new(
-                [(0.0, v), (1.0, v + dv)],
+                [(v, 0.0), (v + dv, 1.0)],
                 scale.colour(v + 0.5 * dv).filled(),
             )
         }))?;
@@ -516,7 +572,29 @@ mod tests {
         // nothing outside the range (the extremes repeat): not clipped, and the label says
         // nothing
         let two: Vec<f64> = (0..200).map(|k| if k < 100 { 1.0 } else { 2.0 }).collect();
-        let s = Scale::of(&two, &vec![true; 200]);
+        let s = Scale::of(&two, &[true; 200]);
         assert!(!s.clipped && m.bar_label(s) == "D_xx (1/time)", "{s:?}");
+    }
+
+    #[test]
+    fn lines_are_cut_at_the_plot_areas_edge() {
+        let rect = ((0.0, 10.0), (0.0, 5.0));
+        // inside: unchanged
+        assert_eq!(
+            clip(&[(1.0, 1.0), (2.0, 2.0)], rect),
+            vec![vec![(1.0, 1.0), (2.0, 2.0)]]
+        );
+        // crossing the right edge: ends there
+        assert_eq!(
+            clip(&[(8.0, 1.0), (12.0, 1.0)], rect),
+            vec![vec![(8.0, 1.0), (10.0, 1.0)]]
+        );
+        // wholly outside: nothing
+        assert!(clip(&[(11.0, 1.0), (12.0, 3.0)], rect).is_empty());
+        // out and back in: two pieces
+        let pieces = clip(&[(5.0, 4.0), (5.0, 7.0), (6.0, 4.0)], rect);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        assert_eq!(pieces[0], vec![(5.0, 4.0), (5.0, 5.0)]);
+        assert!((pieces[1][0].1 - 5.0).abs() < 1e-12 && pieces[1][1] == (6.0, 4.0));
     }
 }

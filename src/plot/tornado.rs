@@ -3,7 +3,10 @@
 //! same order in every panel (largest change over all panels at the top). A knob's settings
 //! are bars side by side in its row (offset, never overlapping), each in its own colour and
 //! labelled with its setting and value, so that neither colour nor a legend is needed to read
-//! them. A setting whose run failed has no bar and says so.
+//! them. A setting whose run failed has no bar and says so. The axis spans at most ±100 %
+//! (`CAP`): one setting that changes the result many-fold (spar 0.9 on a small run moved F_y
+//! by +15000 %) would otherwise flatten every other bar to a line; a bar beyond the cap is cut
+//! at the axis' end and its label gives its value and says it is cut.
 
 use super::{DrawResult, FONT, Figure, PALETTE, range, render_at};
 use plotters::coord::Shift;
@@ -31,6 +34,8 @@ const SETTING_COLOURS: [RGBColor; 3] = [PALETTE[0], PALETTE[4], PALETTE[2]];
 const PANEL: u32 = 380;
 const WIDTH: u32 = 1000;
 const CAPTION: u32 = 44;
+/// The largest |change| (%) the axis spans.
+const CAP: f64 = 100.0;
 
 /// Writes `STEM.png` and `STEM.svg`: the panels stacked under `title`. Every panel must list
 /// the same knobs in the same order.
@@ -67,8 +72,8 @@ fn order(panels: &[Panel]) -> Vec<usize> {
     idx
 }
 
-/// One drawn bar: its row band [y0, y1] (data units; row r spans r ± 0.4), value, colour and
-/// text.
+/// One drawn bar: its row band [y0, y1] (data units; row r spans r ± 0.4), value (cut at
+/// ±`CAP`), colour and text.
 #[derive(Debug, Clone, PartialEq)]
 struct Bar {
     y: (f64, f64),
@@ -88,9 +93,10 @@ fn bars(panel: &Panel, order: &[usize]) -> Vec<Bar> {
             let top = row as f64 + 0.4 - j as f64 * band;
             out.push(Bar {
                 y: (top - 0.92 * band, top),
-                value: *value,
+                value: value.map(|v| v.clamp(-CAP, CAP)),
                 colour: SETTING_COLOURS[j % SETTING_COLOURS.len()],
                 text: match value {
+                    Some(v) if v.abs() > CAP => format!("{setting}: {v:+.1}% (bar cut)"),
                     Some(v) => format!("{setting}: {v:+.1}%"),
                     None => format!("{setting}: run failed"),
                 },
@@ -203,7 +209,10 @@ impl TornadoFigure<'_> {
 mod tests {
     use super::*;
 
-    fn panel(title: &str, changes: &[(&str, &[(&str, Option<f64>)])]) -> Panel {
+    /// A knob's name and its (setting, change) pairs.
+    type Changes<'a> = (&'a str, &'a [(&'a str, Option<f64>)]);
+
+    fn panel(title: &str, changes: &[Changes]) -> Panel {
         Panel {
             title: title.into(),
             x: "change (%)".into(),
@@ -220,22 +229,29 @@ mod tests {
     fn two() -> [Panel; 2] {
         let beta = [("0.02", Some(-20.0)), ("0.1", Some(15.0))];
         let grid = [("1.0", Some(3.0))];
+        let spar = [("0.9", Some(2125.0))];
         let beta_y = [("0.02", Some(1.0)), ("0.1", None)];
         let grid_y = [("1.0", Some(-40.0))];
+        let spar_y = [("0.9", Some(-5.0))];
         [
-            panel("F_x", &[("beta", &beta), ("grid", &grid)]),
-            panel("F_y", &[("beta", &beta_y), ("grid", &grid_y)]),
+            panel("F_x", &[("beta", &beta), ("grid", &grid), ("spar", &spar)]),
+            panel(
+                "F_y",
+                &[("beta", &beta_y), ("grid", &grid_y), ("spar", &spar_y)],
+            ),
         ]
     }
 
     #[test]
     fn a_knobs_settings_are_offset_and_coloured_apart() {
         let p = two();
-        // the grid's −40 % in F_y puts it on top in both panels
+        // spar's 2125 % in F_x puts it on top, then the grid's −40 % in F_y, in both panels
         let order = order(&p);
-        assert_eq!(order, vec![0, 1]);
+        assert_eq!(order, vec![0, 1, 2]);
         let b = bars(&p[0], &order);
-        assert_eq!(b.len(), 3);
+        assert_eq!(b.len(), 4);
+        assert_eq!(b[3].value, Some(CAP));
+        assert_eq!(b[3].text, "0.9: +2125.0% (bar cut)");
         let (first, second) = (&b[0], &b[1]);
         assert!(first.y.0 > second.y.1, "{first:?} {second:?}");
         assert_ne!(first.colour, second.colour);
