@@ -54,20 +54,73 @@ pub enum Method {
     #[serde(rename = "no-slip-face")]
     #[value(name = "no-slip-face")]
     NoSlipFace,
+    /// `paper` with the options that measured most robust (docs/METHOD.md §4.10):
+    /// [`Method::ROBUST`].
+    Robust,
 }
 
 impl Method {
+    /// The options of the preset `robust`.
+    pub const ROBUST: &'static [MethodOption] = &[
+        MethodOption::NoSlipFace,
+        MethodOption::DmaxQuantile,
+        MethodOption::OuterContour,
+        MethodOption::SmoothDirection,
+        MethodOption::PhysicalSmoothing,
+    ];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
             Method::Paper => "paper",
             Method::NoSlipFace => "no-slip-face",
+            Method::Robust => "robust",
         }
     }
 
-    /// True when the face is a no-slip edge of the velocity differences.
-    pub fn no_slip_face(self) -> bool {
-        self == Method::NoSlipFace
+    /// The options this preset bundles (none for `paper`).
+    pub fn options(self) -> &'static [MethodOption] {
+        match self {
+            Method::Paper => &[],
+            Method::NoSlipFace => &[MethodOption::NoSlipFace],
+            Method::Robust => Method::ROBUST,
+        }
+    }
+}
+
+/// A named improvement of the method (`espm.options`, `--option`; docs/METHOD.md §4.10), each
+/// off in `paper`.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+#[value(rename_all = "kebab-case")]
+pub enum MethodOption {
+    /// The face as a no-slip edge of the velocity differences (the method `no-slip-face`).
+    NoSlipFace,
+    /// |D|_max as the 0.99 quantile of |D| over the bed away from the tip and the spill region
+    /// above the blade's top, not the largest node.
+    DmaxQuantile,
+    /// Each row's yield boundary X_b at the outer |D| = |D|_c contour (the farthest flowing node
+    /// reached from the face through valid bed), not the end of the contiguous run.
+    OuterContour,
+    /// The derivatives of D̂ in the pressure ODE (5.6) from D̂ smoothed as the velocities are.
+    SmoothDirection,
+    /// Smoothing of a fixed physical width: all knots and λ per unit length, with spar read at
+    /// the paper's grid, so that the width depends on neither h nor the row's extent.
+    PhysicalSmoothing,
+}
+
+impl MethodOption {
+    /// The option's name in `espm.options`, `--option` and `forces.json` `settings.options`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodOption::NoSlipFace => "no-slip-face",
+            MethodOption::DmaxQuantile => "dmax-quantile",
+            MethodOption::OuterContour => "outer-contour",
+            MethodOption::SmoothDirection => "smooth-direction",
+            MethodOption::PhysicalSmoothing => "physical-smoothing",
+        }
     }
 }
 
@@ -268,6 +321,9 @@ pub struct Espm {
     /// The method (docs/METHOD.md §4.10; default `paper`).
     #[serde(default)]
     pub method: Method,
+    /// Named options added to the method's own (docs/METHOD.md §4.10; default none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub options: Vec<MethodOption>,
 }
 
 /// A validated scene.
@@ -370,6 +426,20 @@ impl Espm {
     /// Whether φ is `"measured"` and not yet resolved (by `calibrate::measured_phi`).
     pub fn phi_measured(&self) -> bool {
         self.phi_deg.is_nan()
+    }
+
+    /// Every option in use: the method's preset and `espm.options`, sorted, each once.
+    pub fn all_options(&self) -> Vec<MethodOption> {
+        let mut all: Vec<MethodOption> = self.method.options().to_vec();
+        all.extend(&self.options);
+        all.sort();
+        all.dedup();
+        all
+    }
+
+    /// True when option `o` is in use (by the method's preset or `espm.options`).
+    pub fn uses(&self, o: MethodOption) -> bool {
+        self.method.options().contains(&o) || self.options.contains(&o)
     }
 }
 
@@ -722,6 +792,26 @@ phi_deg = 25.0
         assert_eq!(s.espm.method.name(), "paper");
         let e = Scene::parse("[espm]\nmethod = \"magic\"\n", "x").unwrap_err();
         assert!(e.to_string().contains("method"), "{e}");
+    }
+
+    #[test]
+    fn options_add_to_the_method_preset_and_an_unknown_one_names_the_key() {
+        let text =
+            "[espm]\nmethod = \"no-slip-face\"\noptions = [\"outer-contour\", \"no-slip-face\"]\n";
+        let s = Scene::parse(text, "x").unwrap();
+        assert_eq!(
+            s.espm.all_options(),
+            vec![MethodOption::NoSlipFace, MethodOption::OuterContour]
+        );
+        assert!(
+            s.espm.uses(MethodOption::OuterContour) && !s.espm.uses(MethodOption::DmaxQuantile)
+        );
+        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+        assert!(Scene::default().espm.all_options().is_empty());
+        let robust = Scene::parse("[espm]\nmethod = \"robust\"\n", "x").unwrap();
+        assert_eq!(robust.espm.all_options(), Method::ROBUST.to_vec());
+        let e = Scene::parse("[espm]\noptions = [\"magic\"]\n", "x").unwrap_err();
+        assert!(e.to_string().contains("options"), "{e}");
     }
 
     #[test]

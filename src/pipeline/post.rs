@@ -11,8 +11,8 @@ use crate::kinetics::force::DemForce;
 use crate::kinetics::surface::SolidFraction;
 use crate::kinetics::{KineticsInput, KineticsResult, SurfaceInput, solve};
 use crate::output::FieldSet;
-use crate::scene::Scene;
-use crate::smooth::grid::smooth_fields;
+use crate::scene::{MethodOption, Scene};
+use crate::smooth::grid::{Smoother, physical_width, smooth_fields_with};
 use crate::util::fs::OutputSet;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -63,7 +63,7 @@ pub fn velocity_fields(field: &BinnedField, scene: &Scene) -> anyhow::Result<Vec
             face.material(g.x(ix), g.y(iy), g.h)
         })
         .collect();
-    let spar = scene.espm.spar.value();
+    let smoother = smoother(scene);
     field
         .windows
         .iter()
@@ -71,7 +71,7 @@ pub fn velocity_fields(field: &BinnedField, scene: &Scene) -> anyhow::Result<Vec
         .map(|(n, w)| {
             let valid: Vec<bool> = (0..g.len()).map(|k| w.occupied(k) && material[k]).collect();
             // vx and vy share each run's fit set-up (same nodes, same mask).
-            let [vx, vy]: [Vec<f64>; 2] = smooth_fields(g, &[&w.vx, &w.vy], &valid, spar)
+            let [vx, vy]: [Vec<f64>; 2] = smooth_fields_with(g, &[&w.vx, &w.vy], &valid, smoother)
                 .map_err(|(k, e)| {
                     anyhow::Error::from(e)
                         .context(format!("smoothing {} of window {n}", ["vx", "vy"][k]))
@@ -100,10 +100,24 @@ fn full_column_x(grid: &Grid, w: &Window) -> f64 {
 /// The face as a no-slip edge of the velocity differences, when the scene's method asks for it
 /// (docs/METHOD.md §4.10, `no-slip-face`).
 pub fn face_wall(scene: &Scene) -> Option<NoSlipFace> {
-    let method = scene.espm.method;
-    method
-        .no_slip_face()
+    scene
+        .espm
+        .uses(MethodOption::NoSlipFace)
         .then(|| NoSlipFace::new(scene.plough.angle_deg))
+}
+
+/// The scene's smoother (docs/METHOD.md §4.3): R's `spar`, or with the option
+/// `physical-smoothing` the width that spar stands for (§4.10); `None` for `spar = "none"`.
+pub fn smoother(scene: &Scene) -> Option<Smoother> {
+    let spar = scene.espm.spar.value()?;
+    Some(if scene.espm.uses(MethodOption::PhysicalSmoothing) {
+        Smoother::Width {
+            width: physical_width(spar, scene.large_diameter()),
+            spar,
+        }
+    } else {
+        Smoother::Spar(spar)
+    })
 }
 
 /// Smoothing, kinematics and kinetics of every window.

@@ -14,6 +14,51 @@ use crate::grid::Grid;
 /// Fewest nodes in a run that is smoothed (R needs four distinct x).
 pub const MIN_RUN: usize = 4;
 
+/// How each run of a line is smoothed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Smoother {
+    /// R's `smooth.spline` with this `spar` and R's default knots (docs/METHOD.md §4.3): its λ
+    /// is relative to the run's own extent and node count, so its physical width moves with
+    /// both.
+    Spar(f64),
+    /// A width fixed in the scene's length units (option `physical-smoothing`,
+    /// docs/METHOD.md §4.10): all knots, and λ set so that each run's fit minimises
+    /// Σ h (y − f)² + ℓ⁴ ∫ f″² dX. Away from the run's ends its transfer function is
+    /// 1/(1 + (ℓω)⁴) (half power at wavenumber ω = 1/ℓ), whatever h or the extent. `spar` only
+    /// names the fit in its errors.
+    Width { width: f64, spar: f64 },
+}
+
+impl Smoother {
+    /// λ of one run in R's scaled units (x̄ ∈ [0, 1]) for nodes `h` apart over `range`: `None`
+    /// for R's own (from spar).
+    fn lambda(self, h: f64, range: f64) -> Option<f64> {
+        match self {
+            Smoother::Spar(_) => None,
+            Smoother::Width { width, .. } => Some(width.powi(4) / (h * range.powi(3))),
+        }
+    }
+
+    fn spar(self) -> f64 {
+        match self {
+            Smoother::Spar(spar) | Smoother::Width { spar, .. } => spar,
+        }
+    }
+}
+
+/// ℓ per large grain diameter of [`Smoother::Width`] at `spar` = 0.6: R's own width at the
+/// paper's grid (h = 0.5, the paper's grains) on a run short enough (< 50 nodes) for R to
+/// use every node as a knot, where its λ is exactly of this form: (λ h range³)^(1/4) =
+/// 1.47 large diameters (`paper_equivalent_width` in the tests), rounded. R's width is about
+/// 2h at any h there, and grows past 49 nodes as R drops knots (4.8 diameters on 353 nodes).
+pub const WIDTH_PER_DIAMETER: f64 = 1.5;
+
+/// The physical width that stands for `spar` (option `physical-smoothing`): λ ∝ 256^(3 spar)
+/// as in R, so ℓ = 1.5 d · 256^(0.75 (spar − 0.6)) for large grains of diameter `d`.
+pub fn physical_width(spar: f64, diameter: f64) -> f64 {
+    WIDTH_PER_DIAMETER * diameter * 256f64.powf(0.75 * (spar - 0.6))
+}
+
 /// The field `f` smoothed along rows, then columns, run by run (see the module docs);
 /// `spar = None` returns `f` unchanged.
 ///
@@ -40,6 +85,16 @@ pub fn smooth_fields(
     valid: &[bool],
     spar: Option<f64>,
 ) -> Result<Vec<Vec<f64>>, (usize, SplineError)> {
+    smooth_fields_with(grid, fields, valid, spar.map(Smoother::Spar))
+}
+
+/// [`smooth_fields`] with any [`Smoother`] (`None`: unchanged).
+pub fn smooth_fields_with(
+    grid: &Grid,
+    fields: &[&[f64]],
+    valid: &[bool],
+    smoother: Option<Smoother>,
+) -> Result<Vec<Vec<f64>>, (usize, SplineError)> {
     let size = |what, found| SplineError::GridSize {
         what,
         expected: grid.len(),
@@ -53,7 +108,7 @@ pub fn smooth_fields(
     }
     let mut out: Vec<Vec<f64>> = fields.iter().map(|f| f.to_vec()).collect();
     let (nx, ny) = (grid.nx, grid.ny);
-    let Some(spar) = spar.filter(|_| nx > 0 && ny > 0) else {
+    let Some(smoother) = smoother.filter(|_| nx > 0 && ny > 0) else {
         return Ok(out);
     };
     let xs: Vec<f64> = (0..nx).map(|ix| grid.x(ix)).collect();
@@ -63,7 +118,7 @@ pub fn smooth_fields(
         .map(|iy| {
             let nodes = iy * nx..(iy + 1) * nx;
             let mut lines: Vec<Vec<f64>> = out.iter().map(|f| f[nodes.clone()].to_vec()).collect();
-            smooth_lines(&mut lines, &valid[nodes], &xs, spar)
+            smooth_lines(&mut lines, &valid[nodes], &xs, smoother)
                 .map_err(|(k, e)| (k, e.at(Axis::Row, iy)))?;
             Ok(lines)
         })
@@ -81,7 +136,7 @@ pub fn smooth_fields(
                 .map(|f| (0..ny).map(|iy| f[iy * nx + ix]).collect())
                 .collect();
             let ok: Vec<bool> = (0..ny).map(|iy| valid[iy * nx + ix]).collect();
-            smooth_lines(&mut lines, &ok, &ys, spar)
+            smooth_lines(&mut lines, &ok, &ys, smoother)
                 .map_err(|(k, e)| (k, e.at(Axis::Column, ix)))?;
             Ok(lines)
         })
@@ -122,7 +177,7 @@ fn smooth_lines(
     lines: &mut [Vec<f64>],
     valid: &[bool],
     coord: &[f64],
-    spar: f64,
+    smoother: Smoother,
 ) -> Result<(), (usize, RunError)> {
     for (start, end) in runs(valid) {
         if end - start < MIN_RUN {
@@ -130,7 +185,9 @@ fn smooth_lines(
         }
         let fail = |k, source| (k, RunError { start, end, source });
         let ys: Vec<&[f64]> = lines.iter().map(|l| &l[start..end]).collect();
-        let fits = SmoothingSpline::fitted_values_each(&coord[start..end], &ys, spar)
+        let x = &coord[start..end];
+        let lambda = smoother.lambda(x[1] - x[0], x[end - start - 1] - x[0]);
+        let fits = SmoothingSpline::fitted_values_each(x, &ys, smoother.spar(), lambda)
             .map_err(|(k, e)| fail(k, e))?;
         for (k, (fitted, warning)) in fits.into_iter().enumerate() {
             if let Some(SplineWarning::SparTooLarge { spar, pivot }) = warning {
@@ -184,6 +241,81 @@ mod tests {
     fn wiggle(k: usize) -> f64 {
         let k = k as f64;
         (0.37 * k).sin() + 0.3 * (1.7 * k).cos()
+    }
+
+    /// R's width at `spar` for a run of `n` nodes `h` apart: (λ h range³)^(1/4), λ of R's fit
+    /// (default knots), in physical units.
+    fn paper_equivalent_width(n: usize, h: f64, spar: f64) -> f64 {
+        let x: Vec<f64> = (0..n).map(|i| i as f64 * h).collect();
+        let y: Vec<f64> = (0..n).map(wiggle).collect();
+        let fit = SmoothingSpline::fit(&x, &y, None, spar, false).unwrap();
+        (fit.lambda() * h * ((n - 1) as f64 * h).powi(3)).powf(0.25)
+    }
+
+    #[test]
+    fn the_physical_width_at_spar_0_6_is_r_own_at_the_paper_grid_and_r_own_moves_with_h_and_extent()
+    {
+        let d = 0.67;
+        for n in [20, 40] {
+            let r = paper_equivalent_width(n, 0.5, 0.6);
+            let ours = physical_width(0.6, d);
+            assert!((r / ours - 1.0).abs() < 0.03, "n {n}: R {r}, ours {ours}");
+        }
+        // R's width doubles with h and grows with the extent past 49 nodes (fewer knots).
+        let at = |n, h| paper_equivalent_width(n, h, 0.6);
+        assert!((at(40, 1.0) / at(40, 0.5) - 2.0).abs() < 0.05);
+        assert!(at(353, 0.5) > 3.0 * at(40, 0.5));
+        // spar moves λ as R does: λ ∝ 256^(3 spar), ℓ ∝ λ^(1/4).
+        let ratio = physical_width(0.7, d) / physical_width(0.5, d);
+        assert!((ratio - 256f64.powf(0.15)).abs() < 1e-12);
+    }
+
+    /// The amplitude kept of sin(ωX) by `smoother` on one row of `n` nodes `h` apart, fitted
+    /// by least squares on sin and cos over the middle half of the row (away from its ends).
+    fn kept_amplitude(smoother: Smoother, n: usize, h: f64, omega: f64) -> f64 {
+        let g = Grid {
+            h,
+            i0: 0,
+            j0: 0,
+            nx: n,
+            ny: 1,
+        };
+        let f: Vec<f64> = (0..n).map(|i| (omega * g.x(i)).sin()).collect();
+        let out = smooth_fields_with(&g, &[&f], &vec![true; n], Some(smoother))
+            .unwrap()
+            .pop()
+            .unwrap();
+        let (mut ss, mut sc, mut cc, mut ys, mut yc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in n / 4..3 * n / 4 {
+            let (s, c) = (omega * g.x(i)).sin_cos();
+            (ss, sc, cc) = (ss + s * s, sc + s * c, cc + c * c);
+            (ys, yc) = (ys + out[i] * s, yc + out[i] * c);
+        }
+        let det = ss * cc - sc * sc;
+        let (a, b) = ((ys * cc - yc * sc) / det, (yc * ss - ys * sc) / det);
+        a.hypot(b)
+    }
+
+    #[test]
+    fn a_physical_width_keeps_the_same_share_of_a_wave_whatever_h_and_extent() {
+        let width = 1.0;
+        let smoother = Smoother::Width { width, spar: 0.6 };
+        for omega in [0.5, 1.0, 1.5] {
+            let expected = 1.0 / (1.0 + (omega * width).powi(4));
+            for (h, extent) in [(0.25, 30.0), (0.5, 30.0), (0.5, 120.0), (0.25, 120.0)] {
+                let n = (extent / h) as usize + 1;
+                let kept = kept_amplitude(smoother, n, h, omega);
+                assert!(
+                    (kept - expected).abs() < 0.03,
+                    "ω {omega}, h {h}, extent {extent}: kept {kept}, 1/(1 + (ωℓ)⁴) = {expected}"
+                );
+            }
+        }
+        // R's spar keeps a share that moves with h and the extent.
+        let r = |h: f64, extent: f64| {
+            kept_amplitude(Smoother::Spar(0.6), (extent / h) as usize + 1, h, 1.0)
+        };
+        assert!((r(0.25, 30.0) - r(0.5, 120.0)).abs() > 0.3);
     }
 
     #[test]

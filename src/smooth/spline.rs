@@ -60,7 +60,7 @@ impl SmoothingSpline {
         }
         let w = pool::check(x, y, w)?;
         let data = pool::pool(x, y, w.as_deref())?;
-        Design::new(&data, spar, all_knots).fit(&data.ybar, y, true)
+        Design::new(&data, spar, all_knots, None).fit(&data.ybar, y, true)
     }
 
     /// R's fitted values (at the sorted distinct x) of unweighted fits with default knots of
@@ -68,12 +68,17 @@ impl SmoothingSpline {
     /// This is the grid's path. Each fit is bit for bit that of [`Self::fit`], but the knots,
     /// X'WX, Σ, λ and the factorisation, which depend on x alone, are computed once. An error
     /// comes with the index of the y it is about.
+    ///
+    /// With `lambda = Some(λ)` the fits use all knots (R's `all.knots = TRUE`) and that λ, in
+    /// R's scaled units of x̄ ∈ [0, 1], in place of R's `r · 256^(3 spar − 1)`; `spar` then
+    /// only names the fit in its errors.
     pub(crate) fn fitted_values_each(
         x: &[f64],
         ys: &[&[f64]],
         spar: f64,
+        lambda: Option<f64>,
     ) -> Result<Vec<Fitted>, (usize, SplineError)> {
-        if !spar.is_finite() {
+        if !spar.is_finite() || lambda.is_some_and(|l| !(l.is_finite() && l > 0.0)) {
             return Err((0, SplineError::BadSpar { spar }));
         }
         let pooled = ys
@@ -88,7 +93,7 @@ impl SmoothingSpline {
         let Some(first) = pooled.first() else {
             return Ok(Vec::new());
         };
-        let design = Design::new(first, spar, false);
+        let design = Design::new(first, spar, lambda.is_some(), lambda);
         ys.iter()
             .zip(&pooled)
             .enumerate()
@@ -263,8 +268,9 @@ struct Design {
 }
 
 impl Design {
-    /// The design of pooled `data` (its y is not used).
-    fn new(data: &Pooled, spar: f64, all_knots: bool) -> Design {
+    /// The design of pooled `data` (its y is not used), with R's λ of `spar`, or `lambda` when
+    /// given.
+    fn new(data: &Pooled, spar: f64, all_knots: bool, lambda: Option<f64>) -> Design {
         let nx = data.ux.len();
         let (xmin, range) = (data.ux[0], data.ux[nx - 1] - data.ux[0]);
         let xbar: Vec<f64> = data.ux.iter().map(|u| (u - xmin) / range).collect();
@@ -289,7 +295,7 @@ impl Design {
         let gram = penalty_gram(&knots);
         let part = 2..nk - 3;
         let ratio = xtwx[0][part.clone()].iter().sum::<f64>() / gram[0][part].iter().sum::<f64>();
-        let lambda = ratio * 16f64.powf(spar * 6.0 - 2.0);
+        let lambda = lambda.unwrap_or_else(|| ratio * 16f64.powf(spar * 6.0 - 2.0));
         let factor = Band::from_fn(nk, |j, k| xtwx[k][j - k] + lambda * gram[k][j - k]).factor();
         Design {
             ux: data.ux.clone(),
