@@ -20,7 +20,7 @@ pub mod yield_region;
 
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
-use crate::scene::Scene;
+use crate::scene::{MethodOption, Scene};
 pub use force::{DemForce, ForceComponents, ForceSettings, PloughForce, StressField};
 pub use rheology::{PressureBingham, Rheology};
 pub use surface::{FreeSurface, SolidFraction};
@@ -205,6 +205,11 @@ impl KineticsResult {
         if let Ok(spar) = serde_json::to_value(scene.espm.spar) {
             extra.insert("spar".into(), spar);
         }
+        let options = scene.espm.all_options();
+        if !options.is_empty() {
+            let names: Vec<serde_json::Value> = options.iter().map(|o| o.name().into()).collect();
+            extra.insert("options".into(), names.into());
+        }
         if let Some(source) = &scene.espm.phi_source {
             extra.insert("phi_source".into(), source.clone().into());
         }
@@ -258,7 +263,7 @@ pub fn solve_with(
     };
     let (rho, rho_source) = density(input, &surface)?;
     let y_top = integration_top(input, &surface, &face, &mut warnings);
-    let region = yield_region::find(kin, &face, &surface, scene.espm.beta);
+    let region = yield_region::find(kin, &face, &surface, scene.espm.beta, &region_rule(input));
     warnings.extend(region_warnings(kin, &face, &region, y_top));
     let setup = pressure::PressureSetup {
         face: &face,
@@ -303,6 +308,17 @@ pub fn solve_with(
         tensile_nodes,
         warnings,
     })
+}
+
+/// The yield region's rule for the scene's options (docs/METHOD.md §4.10).
+fn region_rule(input: &KineticsInput) -> yield_region::RegionRule {
+    let (scene, h) = (input.scene, input.kin.grid.h);
+    yield_region::RegionRule {
+        dmax: scene.espm.uses(MethodOption::DmaxQuantile).then(|| {
+            yield_region::DmaxQuantile::new(h, scene.large_diameter(), input.blade_top)
+        }),
+        outer_contour: scene.espm.uses(MethodOption::OuterContour),
+    }
 }
 
 /// ρ: `--density`, else `espm.density`, else grain density × φ_b.
