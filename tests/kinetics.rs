@@ -10,7 +10,7 @@ use espm::kinetics::{
     DemForce, Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve,
 };
 use espm::pipeline::{ForcesReport, Provenance};
-use espm::scene::Scene;
+use espm::scene::{MethodOption, Scene};
 
 /// Velocity, velocity gradient L_ij = ∂V_i/∂X_j and acceleration at a point.
 #[derive(Debug, Clone, Copy)]
@@ -317,9 +317,27 @@ impl Manufactured {
 
     /// Largest relative error of p over the integrated nodes, and of |F|, at spacing h.
     fn errors(&self, h: f64) -> (f64, f64, KineticsResult) {
+        self.errors_with(h, &[], 0.0)
+    }
+
+    /// [`Self::errors`] with the method's `options` and the velocity gradient perturbed at
+    /// each node by `noise` × a fixed pseudo-random number in [−1, 1] (one per component).
+    fn errors_with(
+        &self,
+        h: f64,
+        options: &[MethodOption],
+        noise: f64,
+    ) -> (f64, f64, KineticsResult) {
         let g = grid(h, self.alpha, self.depth, self.x_max);
-        let kin = kinematics(g, self.alpha, |x, y| self.point(x, y));
-        let s = scene(self.alpha, self.phi, 0.05, Some(self.rho));
+        let kin = kinematics(g, self.alpha, |x, y| {
+            let mut p = self.point(x, y);
+            for (c, l) in p.l.iter_mut().flatten().enumerate() {
+                *l += noise * pseudo_random(x, y, c);
+            }
+            p
+        });
+        let mut s = scene(self.alpha, self.phi, 0.05, Some(self.rho));
+        s.espm.options = options.to_vec();
         let res = run_flat(&kin, &s, self.depth).unwrap();
         let (mut ep, mut pmax): (f64, f64) = (0.0, 0.0);
         for k in 0..g.len() {
@@ -376,6 +394,70 @@ fn manufactured_solution_recovers_p_and_f_at_second_order() {
             assert!(runs.iter().all(|r| warned(&r.2, "step doubling")));
         }
     }
+}
+
+/// A fixed number in [−1, 1] for the point (x, y) and component `c` (a hash, not a generator).
+fn pseudo_random(x: f64, y: f64, c: usize) -> f64 {
+    let v = ((x * 12.9898 + y * 78.233 + c as f64 * 37.719).sin() * 43758.5453).fract();
+    2.0 * v.abs() - 1.0
+}
+
+#[test]
+fn smoothed_directions_keep_a_smooth_solution_and_damp_noise_in_the_pressure() {
+    let m = Manufactured::new(25.0);
+    let smooth = [MethodOption::SmoothDirection];
+    // On the smooth field (D̂ varies over 3 lengths on a bed 4 deep) smoothing biases p by
+    // 5% (1.9e-3 raw, 5.2e-2 smoothed at h = 0.25): the price, largest at the runs' ends.
+    let (raw, _, _) = m.errors_with(0.25, &[], 0.0);
+    let (smoothed, _, res) = m.errors_with(0.25, &smooth, 0.0);
+    eprintln!("clean: p error {raw:.3e} raw, {smoothed:.3e} smoothed");
+    assert!(smoothed < 0.08, "{smoothed}");
+    assert!(
+        res.warnings.iter().all(|w| !w.contains("smooth")),
+        "{:?}",
+        res.warnings
+    );
+    // Noise of 10% of the shear rate in L: the raw differences of D̂ amplify it (p 5× off),
+    // the smoothed ones do not (8%).
+    let (raw, _, _) = m.errors_with(0.25, &[], 0.1);
+    let (smoothed, _, _) = m.errors_with(0.25, &smooth, 0.1);
+    eprintln!("noisy: p error {raw:.3e} raw, {smoothed:.3e} smoothed");
+    assert!(
+        smoothed < 0.1 && raw > 1.0,
+        "raw {raw}, smoothed {smoothed}"
+    );
+}
+
+#[test]
+fn every_option_keeps_a_uniform_shear_exactly_as_paper_does() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 20.0);
+    let kin = kinematics(g, alpha, |_, y| Point {
+        v: [-10.0 + 0.8 * y, 0.0],
+        l: [[0.0, 0.8], [0.0, 0.0]],
+        a: [0.0; 2],
+    });
+    let mut s = scene(alpha, 25.0, 0.05, Some(1.3));
+    let paper = run_flat(&kin, &s, 10.0).unwrap();
+    s.espm.options = vec![
+        MethodOption::DmaxQuantile,
+        MethodOption::OuterContour,
+        MethodOption::SmoothDirection,
+        MethodOption::PhysicalSmoothing,
+    ];
+    let options = run_flat(&kin, &s, 10.0).unwrap();
+    // D̂ is constant: its smoothed differences vanish as the raw ones do, the quantile of a
+    // uniform |D| is |D|, and every row flows from the face to the end.
+    assert!(rel(options.dnorm_max, paper.dnorm_max) < 1e-12);
+    assert_eq!(options.flowing, paper.flowing);
+    for (a, b) in options.pressure.iter().zip(&paper.pressure) {
+        assert!(a.is_nan() && b.is_nan() || (a - b).abs() <= 1e-9 * b.abs().max(1.0));
+    }
+    assert_force(
+        &options,
+        [paper.force.per_width.fx, paper.force.per_width.fy],
+        1e-9,
+    );
 }
 
 /// The point values of a steady velocity field: L by central differences of the analytic V

@@ -41,6 +41,10 @@ pub struct Args {
     /// scene's espm.method, paper if unset].
     #[arg(long, value_enum)]
     pub method: Option<crate::scene::Method>,
+    /// A named option of the method, added to its preset's and the scene's espm.options
+    /// (docs/METHOD.md §4.10); repeat for several [default: none].
+    #[arg(long = "option", value_enum, value_name = "NAME")]
+    pub options: Vec<crate::scene::MethodOption>,
     /// Read only the dump files matching this pattern (`*` and `?` wildcards) [default: every
     /// dump file of DUMPDIR].
     #[arg(long, value_name = "PATTERN")]
@@ -105,6 +109,7 @@ impl Args {
         if let Some(m) = self.method {
             scene.espm.method = m;
         }
+        scene.espm.options.extend(&self.options);
         if let Some(r) = self.density {
             scene.espm.density = Some(r);
         }

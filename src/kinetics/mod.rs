@@ -72,6 +72,11 @@ pub enum KineticsError {
          there is no traction to integrate"
     )]
     NoFaceData { y_top: f64 },
+    #[error("smoothing D̂_{component} for the pressure (option smooth-direction): {error}")]
+    DirectionSmoothing {
+        component: &'static str,
+        error: crate::smooth::SplineError,
+    },
     #[error("forces.json: {0}")]
     Json(String),
     #[error("forces.json: `{what}` is not a finite number")]
@@ -272,6 +277,11 @@ pub fn solve_with(
         k: rheology.k(),
         rho,
         gravity: scene.gravity,
+        direction_smoother: scene
+            .espm
+            .uses(MethodOption::SmoothDirection)
+            .then(|| crate::smooth::grid::Smoother::of_scene(scene))
+            .flatten(),
     };
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);
@@ -314,9 +324,10 @@ pub fn solve_with(
 fn region_rule(input: &KineticsInput) -> yield_region::RegionRule {
     let (scene, h) = (input.scene, input.kin.grid.h);
     yield_region::RegionRule {
-        dmax: scene.espm.uses(MethodOption::DmaxQuantile).then(|| {
-            yield_region::DmaxQuantile::new(h, scene.large_diameter(), input.blade_top)
-        }),
+        dmax: scene
+            .espm
+            .uses(MethodOption::DmaxQuantile)
+            .then(|| yield_region::DmaxQuantile::new(h, scene.large_diameter(), input.blade_top)),
         outer_contour: scene.espm.uses(MethodOption::OuterContour),
     }
 }

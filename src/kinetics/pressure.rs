@@ -17,12 +17,18 @@
 //! the floating-point range is an error, never a NaN or ∞. Each run is integrated a second
 //! time at step 2h (a diagnostic only): |p_h − p_2h|/3 estimates the scheme's error, which
 //! near φ ≈ 42.2° grows large well before |A| is small, and is reported above 2%.
+//!
+//! With the option `smooth-direction` (docs/METHOD.md §4.10) the derivatives of D̂ in B are
+//! differences of D̂ smoothed as the velocities are (§4.3), over the same nodes; A, C and the
+//! integration are unchanged. Near the yield boundary |D| ≈ |D|_c, and differences of D/|D|
+//! there amplify the noise of D by |D|_max/|D|_c = 1/β.
 
 use super::surface::FreeSurface;
 use super::yield_region::YieldRegion;
 use super::{Face, KineticsError};
 use crate::kinematics::Kinematics;
 use crate::kinematics::diff::{EdgeOrder, gradient};
+use crate::smooth::grid::{Smoother, smooth_fields_with};
 
 /// Smallest |A| the integration divides by.
 pub const A_FLOOR: f64 = 1e-9;
@@ -65,6 +71,9 @@ pub struct PressureSetup<'a> {
     pub rho: f64,
     /// Gravity g (magnitude).
     pub gravity: f64,
+    /// Option `smooth-direction` (docs/METHOD.md §4.10): the derivatives of D̂ in B are taken
+    /// of D̂ smoothed by this smoother; `None`: of D̂ itself (§4.8).
+    pub direction_smoother: Option<Smoother>,
 }
 
 /// One step of the per-cell exact scheme for p' + b p = c with constant b, c, from X_{i+1}
@@ -88,7 +97,11 @@ struct DirectionField {
     dy_yy: Vec<Option<f64>>,
 }
 
-fn direction_field(kin: &Kinematics, face: &Face) -> DirectionField {
+fn direction_field(
+    kin: &Kinematics,
+    face: &Face,
+    smoother: Option<Smoother>,
+) -> Result<DirectionField, KineticsError> {
     let g = &kin.grid;
     let ok: Vec<bool> = (0..g.len())
         .map(|k| {
@@ -102,16 +115,30 @@ fn direction_field(kin: &Kinematics, face: &Face) -> DirectionField {
             .collect()
     };
     let d = [unit(&kin.dxx), unit(&kin.dxy), unit(&kin.dyy)];
-    let (dx_xx, _) = gradient(g, &d[0], &ok, EdgeOrder::Second, None);
-    let (dx_xy, dy_xy) = gradient(g, &d[1], &ok, EdgeOrder::Second, None);
-    let (_, dy_yy) = gradient(g, &d[2], &ok, EdgeOrder::Second, None);
-    DirectionField {
+    let smoothed;
+    let of: [&[f64]; 3] = match smoother {
+        None => [&d[0], &d[1], &d[2]],
+        Some(s) => {
+            smoothed =
+                smooth_fields_with(g, &[&d[0], &d[1], &d[2]], &ok, Some(s)).map_err(|(k, e)| {
+                    KineticsError::DirectionSmoothing {
+                        component: ["xx", "xy", "yy"][k],
+                        error: e,
+                    }
+                })?;
+            [&smoothed[0], &smoothed[1], &smoothed[2]]
+        }
+    };
+    let (dx_xx, _) = gradient(g, of[0], &ok, EdgeOrder::Second, None);
+    let (dx_xy, dy_xy) = gradient(g, of[1], &ok, EdgeOrder::Second, None);
+    let (_, dy_yy) = gradient(g, of[2], &ok, EdgeOrder::Second, None);
+    Ok(DirectionField {
         d,
         dx_xx,
         dx_xy,
         dy_xy,
         dy_yy,
-    }
+    })
 }
 
 /// Where the ODE was delicate, gathered over all runs for the warnings.
@@ -139,7 +166,7 @@ pub fn solve(
     let mut p = lithostatic(kin, setup);
     let mut integrated = vec![false; g.len()];
     let mut ode_a = vec![f64::NAN; g.len()];
-    let dir = direction_field(kin, setup.face);
+    let dir = direction_field(kin, setup.face, setup.direction_smoother)?;
     let mut diag = Diagnostics::default();
     let tol = 1e-9 * g.h;
     for iy in 0..g.ny {

@@ -328,7 +328,16 @@ mod tests {
             blade_top: None,
             ..rule.dmax.unwrap()
         };
-        let all = find(&k, &face, &surface, 0.05, &RegionRule { dmax: Some(no_cap), ..rule });
+        let all = find(
+            &k,
+            &face,
+            &surface,
+            0.05,
+            &RegionRule {
+                dmax: Some(no_cap),
+                ..rule
+            },
+        );
         assert_eq!(all.dnorm_max, 50.0);
         assert_eq!(quantile(vec![3.0, 1.0, 2.0], 0.5), 2.0);
         assert_eq!(quantile(vec![0.0, 10.0], 0.99), 9.9);

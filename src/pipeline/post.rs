@@ -12,7 +12,7 @@ use crate::kinetics::surface::SolidFraction;
 use crate::kinetics::{KineticsInput, KineticsResult, SurfaceInput, solve};
 use crate::output::FieldSet;
 use crate::scene::{MethodOption, Scene};
-use crate::smooth::grid::{Smoother, physical_width, smooth_fields_with};
+use crate::smooth::grid::{Smoother, smooth_fields_with};
 use crate::util::fs::OutputSet;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -63,7 +63,7 @@ pub fn velocity_fields(field: &BinnedField, scene: &Scene) -> anyhow::Result<Vec
             face.material(g.x(ix), g.y(iy), g.h)
         })
         .collect();
-    let smoother = smoother(scene);
+    let smoother = Smoother::of_scene(scene);
     field
         .windows
         .iter()
@@ -104,20 +104,6 @@ pub fn face_wall(scene: &Scene) -> Option<NoSlipFace> {
         .espm
         .uses(MethodOption::NoSlipFace)
         .then(|| NoSlipFace::new(scene.plough.angle_deg))
-}
-
-/// The scene's smoother (docs/METHOD.md §4.3): R's `spar`, or with the option
-/// `physical-smoothing` the width that spar stands for (§4.10); `None` for `spar = "none"`.
-pub fn smoother(scene: &Scene) -> Option<Smoother> {
-    let spar = scene.espm.spar.value()?;
-    Some(if scene.espm.uses(MethodOption::PhysicalSmoothing) {
-        Smoother::Width {
-            width: physical_width(spar, scene.large_diameter()),
-            spar,
-        }
-    } else {
-        Smoother::Spar(spar)
-    })
 }
 
 /// Smoothing, kinematics and kinetics of every window.

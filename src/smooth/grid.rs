@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use super::{Axis, SmoothingSpline, SplineError, SplineWarning};
 use crate::grid::Grid;
+use crate::scene::{MethodOption, Scene};
 
 /// Fewest nodes in a run that is smoothed (R needs four distinct x).
 pub const MIN_RUN: usize = 4;
@@ -30,6 +31,21 @@ pub enum Smoother {
 }
 
 impl Smoother {
+    /// The scene's smoother (docs/METHOD.md §4.3): R's `spar`, or with the option
+    /// `physical-smoothing` the width that spar stands for (§4.10); `None` for
+    /// `spar = "none"`.
+    pub fn of_scene(scene: &Scene) -> Option<Smoother> {
+        let spar = scene.espm.spar.value()?;
+        Some(if scene.espm.uses(MethodOption::PhysicalSmoothing) {
+            Smoother::Width {
+                width: physical_width(spar, scene.large_diameter()),
+                spar,
+            }
+        } else {
+            Smoother::Spar(spar)
+        })
+    }
+
     /// λ of one run in R's scaled units (x̄ ∈ [0, 1]) for nodes `h` apart over `range`: `None`
     /// for R's own (from spar).
     fn lambda(self, h: f64, range: f64) -> Option<f64> {
