@@ -60,13 +60,14 @@ pub enum Method {
 }
 
 impl Method {
-    /// The options of the preset `robust`.
+    /// The options of the preset `robust`: the face's shear, a normalisation that ignores
+    /// single nodes, and a pressure solve that does not amplify noise (chosen by the
+    /// measurements of docs/METHOD.md §4.10; `outer-contour` measured neutral and
+    /// `physical-smoothing` worse there).
     pub const ROBUST: &'static [MethodOption] = &[
         MethodOption::NoSlipFace,
         MethodOption::DmaxQuantile,
-        MethodOption::OuterContour,
         MethodOption::SmoothDirection,
-        MethodOption::PhysicalSmoothing,
     ];
 
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.

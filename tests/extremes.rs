@@ -74,7 +74,7 @@ fn step_error_percent(warnings: &[String]) -> f64 {
 /// A run with a force must say how uncertain its pressure is when that is 5% or more; a
 /// refused one must give its reason.
 fn check(args: &[&str], reason: &str) {
-    for method in ["paper", "no-slip-face"] {
+    for method in ["paper", "no-slip-face", "robust"] {
         let mut all = args.to_vec();
         all.extend_from_slice(&["--method", method]);
         match run(&all) {

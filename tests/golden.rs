@@ -136,4 +136,34 @@ fn no_slip_face_names_itself_and_raises_the_face_friction() {
         dn > dp + 5.0,
         "delta: paper {dp:.1} deg, no-slip-face {dn:.1} deg"
     );
+    assert!(paper["settings"].get("options").is_none());
+    assert_eq!(no_slip["settings"]["options"], json!(["no-slip-face"]));
+}
+
+/// The preset `robust` names itself and every option it bundles; an `--option` adds to a
+/// method's, and moves the force only through that option.
+#[test]
+fn robust_and_options_are_named_in_the_settings() {
+    let dir = repo("fixtures/liggghts/plough_small");
+    let run = |args: &[&str]| {
+        let out = tempfile::tempdir().unwrap();
+        let mut all = vec![dir.to_str().unwrap(), "--out", out.path().to_str().unwrap()];
+        all.extend_from_slice(args);
+        let o = espm_post(&all);
+        assert!(o.status.success(), "{}", text(&o));
+        read_json(&out.path().join("forces.json"))
+    };
+    let robust = run(&["--method", "robust"]);
+    assert_eq!(robust["settings"]["method"], "robust");
+    let names: Vec<Value> = espm::scene::Method::ROBUST
+        .iter()
+        .map(|o| json!(o.name()))
+        .collect();
+    assert_eq!(robust["settings"]["options"], Value::Array(names));
+    let paper = run(&["--method", "paper"]);
+    let quantile = run(&["--method", "paper", "--option", "dmax-quantile"]);
+    assert_eq!(quantile["settings"]["method"], "paper");
+    assert_eq!(quantile["settings"]["options"], json!(["dmax-quantile"]));
+    let (dp, dq) = (&paper["settings"]["dnorm_max"], &quantile["settings"]["dnorm_max"]);
+    assert!(dq.as_f64() < dp.as_f64(), "|D|_max: paper {dp}, quantile {dq}");
 }
