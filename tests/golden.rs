@@ -164,6 +164,12 @@ fn robust_and_options_are_named_in_the_settings() {
     let quantile = run(&["--method", "paper", "--option", "dmax-quantile"]);
     assert_eq!(quantile["settings"]["method"], "paper");
     assert_eq!(quantile["settings"]["options"], json!(["dmax-quantile"]));
-    let (dp, dq) = (&paper["settings"]["dnorm_max"], &quantile["settings"]["dnorm_max"]);
-    assert!(dq.as_f64() < dp.as_f64(), "|D|_max: paper {dp}, quantile {dq}");
+    let (dp, dq) = (
+        &paper["settings"]["dnorm_max"],
+        &quantile["settings"]["dnorm_max"],
+    );
+    assert!(
+        dq.as_f64() < dp.as_f64(),
+        "|D|_max: paper {dp}, quantile {dq}"
+    );
 }

@@ -133,15 +133,22 @@ pub fn find(
 ) -> YieldRegion {
     let g = &kin.grid;
     let grains = material(kin, face, surface);
-    let bed = (0..g.len()).filter(|&k| grains[k] && !kin.face_layer[k]);
+    let bed: Vec<usize> = (0..g.len())
+        .filter(|&k| grains[k] && !kin.face_layer[k])
+        .collect();
     let dnorm_max = match rule.dmax {
-        None => bed.map(|k| kin.dnorm[k]).fold(0.0, f64::max),
+        None => bed.iter().map(|&k| kin.dnorm[k]).fold(0.0, f64::max),
         Some(dq) => {
-            let kept = bed.filter(|&k| {
+            let counted = |&&k: &&usize| {
                 let (ix, iy) = g.coords(k);
                 dq.counts(g.x(ix), g.y(iy))
-            });
-            quantile(kept.map(|k| kin.dnorm[k]).collect(), dq.q)
+            };
+            let mut kept: Vec<f64> = bed.iter().filter(counted).map(|&k| kin.dnorm[k]).collect();
+            if kept.is_empty() {
+                // A bed that lies all about the tip or above the blade: no node is left out.
+                kept = bed.iter().map(|&k| kin.dnorm[k]).collect();
+            }
+            quantile(kept, dq.q)
         }
     };
     let vmax = (0..g.len())
@@ -339,6 +346,22 @@ mod tests {
             },
         );
         assert_eq!(all.dnorm_max, 50.0);
+        // A bed all within the tip's radius: nothing is left out rather than everything.
+        let near = DmaxQuantile {
+            tip_radius: 100.0,
+            ..no_cap
+        };
+        let near = find(
+            &k,
+            &face,
+            &surface,
+            0.05,
+            &RegionRule {
+                dmax: Some(near),
+                ..rule
+            },
+        );
+        assert_eq!((near.dnorm_max, near.no_flow), (500.0, false));
         assert_eq!(quantile(vec![3.0, 1.0, 2.0], 0.5), 2.0);
         assert_eq!(quantile(vec![0.0, 10.0], 0.99), 9.9);
     }

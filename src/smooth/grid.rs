@@ -302,10 +302,10 @@ mod tests {
             .pop()
             .unwrap();
         let (mut ss, mut sc, mut cc, mut ys, mut yc) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for i in n / 4..3 * n / 4 {
+        for (i, y) in out.iter().enumerate().take(3 * n / 4).skip(n / 4) {
             let (s, c) = (omega * g.x(i)).sin_cos();
             (ss, sc, cc) = (ss + s * s, sc + s * c, cc + c * c);
-            (ys, yc) = (ys + out[i] * s, yc + out[i] * c);
+            (ys, yc) = (ys + y * s, yc + y * c);
         }
         let det = ss * cc - sc * sc;
         let (a, b) = ((ys * cc - yc * sc) / det, (yc * ss - ys * sc) / det);
