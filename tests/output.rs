@@ -11,7 +11,8 @@ use espm::kinematics::fields::{VelocityField, kinematics};
 use espm::output::h5::{read_h5, write_h5};
 use espm::output::profile::write_profile;
 use espm::output::vti::write_vti;
-use espm::output::{Attr, FieldSet, OutputError};
+use espm::output::{Attr, FieldSet, OutputError, Quantity};
+use espm::scene::Units;
 use hdf5_metno as hdf5;
 use hdf5_metno::types::VarLenUnicode;
 use std::path::Path;
@@ -47,11 +48,11 @@ fn field_set() -> FieldSet {
     let p: Vec<f64> = (0..n).map(|k| 0.1 * k as f64 - 1.0 / 3.0).collect();
     let mut q: Vec<f64> = (0..n).map(|k| (k as f64).sqrt() * 1e-7).collect();
     q[0] = f64::NAN; // outside `ahead`
-    FieldSet::new(g)
-        .with_mask("valid", valid)
-        .with_mask("ahead", ahead)
-        .with_field("Dxx", p, "valid")
-        .with_field("pressure", q, "ahead")
+    FieldSet::new(g, Units::Si)
+        .with_mask("valid", "every node but each fifth", valid)
+        .with_mask("ahead", "X > -1", ahead)
+        .with_field("Dxx", Quantity::Rate, p, "valid")
+        .with_field("pressure", Quantity::Stress, q, "ahead")
         .with_attr("spar", 0.6)
         .with_attr("edge", "second")
         .with_attr("phi_deg", 25.0)
@@ -105,6 +106,29 @@ fn fields_h5_reads_back_exactly_with_hdf5_metno() {
     let valid: Vec<u8> = file.dataset("masks/valid").unwrap().read_raw().unwrap();
     let want: Vec<u8> = set.masks[0].valid.iter().map(|&v| u8::from(v)).collect();
     assert_eq!(valid, want);
+    let text = |loc: &hdf5::Location, name: &str| -> String {
+        let s: VarLenUnicode = loc.attr(name).unwrap().read_scalar().unwrap();
+        s.as_str().to_string()
+    };
+    assert_eq!(text(&file, "program"), "espm-post");
+    assert_eq!(text(&file, "version"), env!("CARGO_PKG_VERSION"));
+    assert_eq!(text(&file, "units"), "si");
+    let x: Vec<f64> = file.dataset("X").unwrap().read_raw().unwrap();
+    let y: Vec<f64> = file.dataset("Y").unwrap().read_raw().unwrap();
+    assert_eq!(x, [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5], "X: the nodes' X");
+    assert_eq!(y, [-0.5, 0.0, 0.5, 1.0], "Y: the nodes' Y");
+    for (name, units, quantity) in [
+        ("X", "m", "length"),
+        ("Y", "m", "length"),
+        ("Dxx", "1/s", "rate"),
+        ("pressure", "Pa", "stress"),
+    ] {
+        let ds = file.dataset(name).unwrap();
+        assert_eq!(text(&ds, "units"), units, "{name}");
+        assert_eq!(text(&ds, "quantity"), quantity, "{name}");
+    }
+    let ahead = file.dataset("masks/ahead").unwrap();
+    assert_eq!(text(&ahead, "description"), "X > -1");
     let settings = file.group("settings").unwrap();
     let spar: f64 = settings.attr("spar").unwrap().read_scalar().unwrap();
     assert_eq!(spar, 0.6);
@@ -123,8 +147,10 @@ fn fields_h5_round_trips_through_read_h5() {
     assert_eq!(back.grid, set.grid);
     assert_eq!(back.masks, set.masks);
     assert_eq!(back.field_names(), set.field_names());
+    assert_eq!(back.units, Units::Si);
     for (a, b) in back.fields.iter().zip(&set.fields) {
         assert_eq!(a.mask, b.mask);
+        assert_eq!(a.quantity, b.quantity);
         assert_bits(&a.values, &set.written_values(b), &a.name);
     }
     let mut attrs = set.attrs.clone();
@@ -181,6 +207,7 @@ print(repr(float(d[2, 4])), math.isnan(d[0, 2]))
 print(f.attrs["X0"], f.attrs["Y0"], f.attrs["h"], f.attrs["layout"])
 print(f["settings"].attrs["spar"], f["settings"].attrs["edge"], int(f["masks/valid"][0, 2]))
 print(f["pressure"].attrs["mask"])
+print(f["X"][:].tolist(), f["Y"][:].tolist(), f["pressure"].attrs["units"], f.attrs["version"])
 "#;
     let out = Command::new(DEBIAN_PYTHON)
         .args(["-c", script])
@@ -205,6 +232,13 @@ print(f["pressure"].attrs["mask"])
     );
     assert_eq!(lines[3], "0.6 second 0");
     assert_eq!(lines[4], "ahead");
+    assert_eq!(
+        lines[5],
+        format!(
+            "[-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5] [-0.5, 0.0, 0.5, 1.0] Pa {}",
+            env!("CARGO_PKG_VERSION")
+        )
+    );
 }
 
 /// A parsed `fields.vti`: the ImageData attributes and the point arrays.
@@ -212,7 +246,10 @@ struct Vti {
     whole_extent: String,
     origin: String,
     spacing: String,
-    arrays: Vec<(String, String, Vec<u8>)>,
+    /// The `PointData` tag's text (its active Scalars, Vectors, Tensors).
+    point_data: String,
+    /// (name, type, components, bytes) of every point array.
+    arrays: Vec<(String, String, usize, Vec<u8>)>,
 }
 
 /// The value of attribute `name` in the tag text `tag`.
@@ -259,7 +296,7 @@ fn parse_vti(file: &[u8]) -> Vti {
         let open_end = start + rest[start..].find("/>").unwrap();
         let open = &rest[start..open_end];
         assert_eq!(xml_attr(open, "format"), "appended");
-        assert_eq!(xml_attr(open, "NumberOfComponents"), "1");
+        let components: usize = xml_attr(open, "NumberOfComponents").parse().unwrap();
         let offset: usize = xml_attr(open, "offset").parse().unwrap();
         assert_eq!(offset, end, "arrays follow each other");
         let count = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
@@ -267,6 +304,7 @@ fn parse_vti(file: &[u8]) -> Vti {
         arrays.push((
             xml_attr(open, "Name"),
             xml_attr(open, "type"),
+            components,
             data[offset + 8..end].to_vec(),
         ));
         rest = &rest[open_end..];
@@ -279,6 +317,11 @@ fn parse_vti(file: &[u8]) -> Vti {
         whole_extent: xml_attr(image, "WholeExtent"),
         origin: xml_attr(image, "Origin"),
         spacing: xml_attr(image, "Spacing"),
+        point_data: text[text.find("<PointData").unwrap()..]
+            .split('>')
+            .next()
+            .unwrap()
+            .to_string(),
         arrays,
     }
 }
@@ -295,15 +338,15 @@ fn fields_vti_parses_back_to_the_same_grid_and_values() {
     assert_eq!(vti.spacing, "0.5 0.5 0.5");
     let names: Vec<&str> = vti.arrays.iter().map(|a| a.0.as_str()).collect();
     assert_eq!(names, ["Dxx", "pressure", "valid", "ahead"]);
-    for (field, (_, ty, bytes)) in set.fields.iter().zip(&vti.arrays) {
-        assert_eq!(ty, "Float64");
+    for (field, (_, ty, components, bytes)) in set.fields.iter().zip(&vti.arrays) {
+        assert_eq!((ty.as_str(), *components), ("Float64", 1));
         let values: Vec<f64> = bytes
             .chunks(8)
             .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
             .collect();
         assert_bits(&values, &set.written_values(field), &field.name);
     }
-    for (mask, (_, ty, bytes)) in set.masks.iter().zip(&vti.arrays[2..]) {
+    for (mask, (_, ty, _, bytes)) in set.masks.iter().zip(&vti.arrays[2..]) {
         assert_eq!(ty, "UInt8");
         let want: Vec<u8> = mask.valid.iter().map(|&v| u8::from(v)).collect();
         assert_eq!(bytes, &want);
@@ -350,6 +393,134 @@ print(x[0], x[1])
     assert_eq!(lines[2], format!("{:?} True 0", set.fields[0].values[18]));
     let (ix, iy) = grid().coords(18);
     assert_eq!(lines[3], format!("{:?} {:?}", grid().x(ix), grid().y(iy)));
+}
+
+/// `field_set` with a velocity and a stress on `valid`, the vector `V` and the tensor `sigma`.
+fn composite_set() -> FieldSet {
+    let n = grid().len();
+    let f = |scale: f64| {
+        (0..n)
+            .map(|k| scale * (k as f64 + 1.0))
+            .collect::<Vec<f64>>()
+    };
+    field_set()
+        .with_field("vx", Quantity::Velocity, f(1.0), "valid")
+        .with_field("vy", Quantity::Velocity, f(-2.0), "valid")
+        .with_field("sxx", Quantity::Stress, f(3.0), "valid")
+        .with_field("sxy", Quantity::Stress, f(0.5), "valid")
+        .with_field("syy", Quantity::Stress, f(-4.0), "valid")
+        .with_vector("V", ["vx", "vy"])
+        .with_tensor("sigma", ["sxx", "sxy", "syy"])
+}
+
+/// The Float64 values of a point array's bytes.
+fn floats(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect()
+}
+
+#[test]
+fn fields_vti_holds_v_as_a_vector_and_sigma_as_a_tensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.vti");
+    let set = composite_set();
+    write_vti(&set, &path).unwrap();
+    let vti = parse_vti(&std::fs::read(&path).unwrap());
+    let names: Vec<&str> = vti.arrays.iter().map(|a| a.0.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "Dxx", "pressure", "vx", "vy", "sxx", "sxy", "syy", "V", "sigma", "valid", "ahead"
+        ]
+    );
+    assert!(
+        vti.point_data
+            .contains(r#"Scalars="Dxx" Vectors="V" Tensors="sigma""#),
+        "{}",
+        vti.point_data
+    );
+    let array = |name: &str| vti.arrays.iter().find(|a| a.0 == name).unwrap();
+    let (_, ty, components, bytes) = array("V");
+    assert_eq!((ty.as_str(), *components), ("Float64", 3));
+    let v = floats(bytes);
+    let (_, _, components, bytes) = array("sigma");
+    assert_eq!(*components, 9);
+    let sigma = floats(bytes);
+    let field = |name: &str| set.written_values(set.field(name).unwrap());
+    let (vx, vy) = (field("vx"), field("vy"));
+    let (sxx, sxy, syy) = (field("sxx"), field("sxy"), field("syy"));
+    let valid = &set.mask("valid").unwrap().valid;
+    for k in 0..grid().len() {
+        let (vk, sk) = (&v[3 * k..3 * k + 3], &sigma[9 * k..9 * k + 9]);
+        if valid[k] {
+            assert_eq!(vk, [vx[k], vy[k], 0.0], "V at node {k}");
+            let want = [sxx[k], sxy[k], 0.0, sxy[k], syy[k], 0.0, 0.0, 0.0, 0.0];
+            assert_eq!(sk, want, "sigma at node {k}");
+        } else {
+            assert!(
+                vk.iter().chain(sk).all(|x| x.is_nan()),
+                "node {k} is masked"
+            );
+        }
+    }
+    assert!(!valid[2], "the set masks node 2");
+}
+
+#[test]
+fn paraview_reads_the_vector_and_the_tensor_and_glyphs_v() {
+    let _serial = serial();
+    if !require_tool("pvpython") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fields.vti");
+    write_vti(&composite_set(), &path).unwrap();
+    let script = r#"
+import sys
+from paraview.simple import XMLImageDataReader, Glyph
+from paraview import servermanager as sm
+r = XMLImageDataReader(FileName=[sys.argv[1]])
+im = sm.Fetch(r)
+pd = im.GetPointData()
+v, s = pd.GetVectors(), pd.GetTensors()
+print(v.GetName(), v.GetNumberOfComponents(), s.GetName(), s.GetNumberOfComponents())
+print(*v.GetTuple3(18), *s.GetTuple9(18))
+g = Glyph(Input=r, GlyphType="Arrow", OrientationArray=["POINTS", "V"],
+          ScaleArray=["POINTS", "No scale array"], GlyphMode="All Points")
+g.UpdatePipeline()
+print(sm.Fetch(g).GetNumberOfPoints() > 0)
+"#;
+    let out = Command::new("pvpython")
+        .args(["--force-offscreen-rendering", "-c", script])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("ERROR"), "{stderr}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "V 3 sigma 9");
+    let n = 19.0;
+    let want = [
+        n,
+        -2.0 * n,
+        0.0,
+        3.0 * n,
+        0.5 * n,
+        0.0,
+        0.5 * n,
+        -4.0 * n,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ];
+    let want: Vec<String> = want.iter().map(|x| format!("{x:?}")).collect();
+    assert_eq!(lines[1], want.join(" "));
+    assert_eq!(lines[2], "True", "Glyph made arrows from V");
 }
 
 #[test]
@@ -449,7 +620,7 @@ fn shear_set(rate: f64, h: f64) -> FieldSet {
     let k = kinematics(&[w], 50.0, EdgeOrder::Second, None)
         .unwrap()
         .remove(0);
-    FieldSet::from(&k).with_attr("rate", rate)
+    FieldSet::kinematics(&k, Units::Lj).with_attr("rate", rate)
 }
 
 #[test]
@@ -479,6 +650,28 @@ fn kinematics_field_sets_carry_the_documented_names() {
     );
     assert!(set.check().is_ok());
     assert_eq!(set.attrs[0], ("t".to_string(), Attr::Number(0.0)));
+    let composites: Vec<(&str, Vec<&str>)> = set
+        .composites
+        .iter()
+        .map(|c| {
+            (
+                c.name.as_str(),
+                c.components.iter().map(String::as_str).collect(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        composites,
+        [
+            ("V", vec!["vx", "vy"]),
+            ("a", vec!["ax", "ay"]),
+            ("D", vec!["Dxx", "Dxy", "Dyy"])
+        ]
+    );
+    let quantity = |name: &str| set.field(name).unwrap().quantity;
+    assert_eq!(quantity("vy"), Quantity::Velocity);
+    assert_eq!(quantity("spin"), Quantity::Rate);
+    assert_eq!(quantity("ax"), Quantity::Acceleration);
 }
 
 fn espm_post(args: &[&Path]) -> std::process::Output {

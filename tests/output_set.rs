@@ -9,8 +9,9 @@
 mod util;
 
 use espm::grid::Grid;
-use espm::output::FieldSet;
 use espm::output::h5::{read_h5, write_h5};
+use espm::output::{FieldSet, Quantity};
+use espm::scene::Units;
 use espm::util::fs::{OutputSet, verify_set, write_atomic};
 use std::os::unix::ffi::OsStrExt;
 use std::os::unix::fs::{FileTypeExt, symlink};
@@ -48,10 +49,11 @@ fn fields(nx: usize, ny: usize, tag: f64) -> FieldSet {
         ny,
     };
     let n = nx * ny;
-    FieldSet::new(grid)
-        .with_mask("valid", vec![true; n])
-        .with_field("p", (0..n).map(|k| tag + k as f64).collect(), "valid")
-        .with_field("q", vec![tag; n], "valid")
+    let values = (0..n).map(|k| tag + k as f64).collect();
+    FieldSet::new(grid, Units::Lj)
+        .with_mask("valid", "every node", vec![true; n])
+        .with_field("p", Quantity::Stress, values, "valid")
+        .with_field("q", Quantity::Stress, vec![tag; n], "valid")
         .with_attr("tag", tag)
 }
 

@@ -5,15 +5,20 @@
 //!
 //! | object | type | contents |
 //! | --- | --- | --- |
-//! | `/` attributes | | `X0`, `Y0` (node (0, 0)), `h` (float64); `i0`, `j0` (int64: X0 = i0·h, Y0 = j0·h); `nx`, `ny` (uint64); `layout` (text); `fields`, `masks` (text: the names, comma-separated, in order) |
-//! | `/<field>` | float64 (ny, nx) | the field, NaN outside its mask; attribute `mask` names the mask |
-//! | `/masks/<mask>` | uint8 (ny, nx) | 1 where the mask holds, else 0 |
+//! | `/` attributes | | `X0`, `Y0` (node (0, 0)), `h` (float64); `i0`, `j0` (int64: X0 = i0·h, Y0 = j0·h); `nx`, `ny` (uint64); `layout` (text); `fields`, `masks` (text: the names, comma-separated, in order); `units` (`lj` or `si`, the scene's) and `units_note`; `program`, `version` (the writer, `espm-post` and its version); `command` (the command line, when known) |
+//! | `/X`, `/Y` | float64 (nx), (ny) | the nodes' coordinates in the plough frame (1D: node `[iy, ix]` is at (`X[ix]`, `Y[iy]`); `numpy.meshgrid(f["X"], f["Y"])` gives the 2D arrays); attributes `units`, `quantity` |
+//! | `/<field>` | float64 (ny, nx) | the field, NaN outside its mask; attributes `mask` (the mask's name), `units` (the unit in the scene's system, [`Quantity::unit`]), `quantity` ([`Quantity::name`]) |
+//! | `/masks/<mask>` | uint8 (ny, nx) | 1 where the mask holds, else 0; attribute `description` |
 //! | `/settings` attributes | float64 or UTF-8 text | the run's settings |
 //!
-//! In Python: `f = h5py.File("fields.h5"); f["Dxx"][iy, ix]`, `f.attrs["h"]`,
-//! `f["settings"].attrs["spar"]`. The file obeys the writing rules of [`crate::output`].
+//! Vectors and tensors ([`super::Composite`]) are not written here: their components are.
+//!
+//! In Python: `f = h5py.File("fields.h5"); f["Dxx"][iy, ix]`, `f["X"][ix]`,
+//! `f["Dxx"].attrs["units"]`, `f.attrs["h"]`, `f["settings"].attrs["spar"]`. The file obeys
+//! the writing rules of [`crate::output`].
 
-use super::{Attr, Field, FieldSet, Mask, OutputError};
+use super::quantity::{UNITS_NOTE, parse_system, system_name};
+use super::{Attr, Field, FieldSet, Mask, OutputError, Quantity};
 use crate::grid::Grid;
 use hdf5_metno as hdf5;
 use hdf5_metno::types::{TypeDescriptor, VarLenUnicode};
@@ -62,9 +67,14 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
     write_grid(file, &set.grid)?;
     let names = |v: Vec<&str>| v.join(",");
     write_text(file, "layout", LAYOUT)?;
+    write_text(file, "program", "espm-post")?;
+    write_text(file, "version", env!("CARGO_PKG_VERSION"))?;
+    write_text(file, "units", system_name(set.units))?;
+    write_text(file, "units_note", UNITS_NOTE)?;
     if let Some(c) = &set.command {
         write_text(file, "command", c)?;
     }
+    write_coordinates(file, set)?;
     write_text(file, "fields", &names(set.field_names()))?;
     write_text(
         file,
@@ -79,6 +89,7 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
             .create(field.name.as_str())?;
         ds.write_raw(&set.written_values(field))?;
         write_text(&ds, "mask", &field.mask)?;
+        write_quantity(&ds, field.quantity, set)?;
     }
     let masks = file.create_group("masks")?;
     for mask in &set.masks {
@@ -88,6 +99,7 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
             .shape(shape)
             .create(mask.name.as_str())?;
         ds.write_raw(&bytes)?;
+        write_text(&ds, "description", &mask.description)?;
     }
     let settings = file.create_group("settings")?;
     for (name, value) in &set.attrs {
@@ -97,6 +109,27 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
         }
     }
     Ok(())
+}
+
+/// `/X` and `/Y`: the nodes' coordinates along each axis.
+fn write_coordinates(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
+    let g = set.grid;
+    let axes = [
+        ("X", (0..g.nx).map(|ix| g.x(ix)).collect::<Vec<f64>>()),
+        ("Y", (0..g.ny).map(|iy| g.y(iy)).collect()),
+    ];
+    for (name, values) in axes {
+        let ds = file.new_dataset::<f64>().shape(values.len()).create(name)?;
+        ds.write_raw(&values)?;
+        write_quantity(&ds, Quantity::Length, set)?;
+    }
+    Ok(())
+}
+
+/// The attributes `units` and `quantity` of a dataset of `quantity`.
+fn write_quantity(ds: &hdf5::Dataset, quantity: Quantity, set: &FieldSet) -> hdf5::Result<()> {
+    write_text(ds, "units", quantity.unit(set.units))?;
+    write_text(ds, "quantity", quantity.name())
 }
 
 fn write_grid(file: &hdf5::File, g: &Grid) -> hdf5::Result<()> {
@@ -145,12 +178,21 @@ pub fn read_h5(path: &Path) -> Result<FieldSet, OutputError> {
         });
     }
     let grid = read_grid(&file).map_err(hdf5_err)?;
-    let mut set = FieldSet::new(grid);
+    let format = |message: String| OutputError::Format {
+        path: path.to_path_buf(),
+        message,
+    };
+    let units = read_text(&file, "units").map_err(|e| format(older(e)))?;
+    let units = parse_system(&units)
+        .ok_or_else(|| format(format!("root attribute `units` = {units:?}, not lj or si")))?;
+    let mut set = FieldSet::new(grid, units);
     let masks = file.group("masks").map_err(hdf5_err)?;
     for name in list(&read_text(&file, "masks").map_err(hdf5_err)?) {
         let bytes = read_array::<u8>(&masks, name, grid).map_err(hdf5_err)?;
+        let ds = masks.dataset(name).map_err(hdf5_err)?;
         set.masks.push(Mask {
             name: name.to_string(),
+            description: read_text(&ds, "description").map_err(|e| format(older(e)))?,
             valid: mask_bits(&bytes, name, path)?,
         });
     }
@@ -158,10 +200,17 @@ pub fn read_h5(path: &Path) -> Result<FieldSet, OutputError> {
         let values = read_array::<f64>(&file, name, grid).map_err(hdf5_err)?;
         let ds = file.dataset(name).map_err(hdf5_err)?;
         let mask = read_text(&ds, "mask").map_err(hdf5_err)?;
+        let quantity = read_text(&ds, "quantity").map_err(|e| format(older(e)))?;
+        let quantity = Quantity::parse(&quantity).ok_or_else(|| {
+            format(format!(
+                "dataset `{name}`: attribute `quantity` = {quantity:?} names no quantity"
+            ))
+        })?;
         set.fields.push(Field {
             name: name.to_string(),
             values,
             mask,
+            quantity,
         });
     }
     let settings = file.group("settings").map_err(hdf5_err)?;
@@ -175,6 +224,14 @@ pub fn read_h5(path: &Path) -> Result<FieldSet, OutputError> {
         set.command = Some(read_text(&file, "command").map_err(hdf5_err)?);
     }
     Ok(set)
+}
+
+/// A missing attribute's error, saying that the file may be older than the attributes.
+fn older(e: hdf5::Error) -> String {
+    format!(
+        "{e} (fields.h5 written by an espm-post before units and mask descriptions were \
+         written: run it again)"
+    )
 }
 
 /// The names of a comma-separated list (none for an empty text).

@@ -1,10 +1,13 @@
 //! Node fields on the grid written for ParaView, Python and spreadsheets (docs/METHOD.md §5).
 //!
 //! Input: a [`FieldSet`]: the grid, named node fields (row-major, `index = iy * nx + ix`, see
-//! [`Grid`]), named masks that say where each field is defined, and the run's settings as
-//! key/value attributes. Outputs:
-//! - [`h5`]: `fields.h5` (HDF5), one dataset of shape (ny, nx) per field;
-//! - [`vti`]: `fields.vti` (VTK XML ImageData), one point array per field and mask;
+//! [`Grid`]) each with its [`Quantity`], named and described masks that say where each field
+//! is defined, vectors and tensors made of fields, the scene's unit system and the run's
+//! settings as key/value attributes. Outputs:
+//! - [`h5`]: `fields.h5` (HDF5), one dataset of shape (ny, nx) per field, with its unit;
+//! - [`vti`]: `fields.vti` (VTK XML ImageData), one point array per field, vector, tensor and
+//!   mask;
+//! - [`vtp`]: polylines as VTK XML PolyData (the plough's face and the free surface);
 //! - [`profile`]: `profile_y{Y}.csv`, every field along one row of constant Y;
 //! - [`compare`]: e_rel (eq. 4.5) between field files.
 //!
@@ -24,18 +27,29 @@
 pub mod compare;
 pub mod h5;
 pub mod profile;
+pub mod quantity;
 pub mod vti;
+pub mod vtp;
 
 use crate::grid::Grid;
 use crate::kinematics::Kinematics;
+use crate::scene::Units;
+pub use quantity::Quantity;
 use std::path::PathBuf;
+
+/// Names a field or mask may not take: `fields.h5` holds these objects beside the fields.
+pub const RESERVED: [&str; 4] = ["X", "Y", "masks", "settings"];
 
 /// A field file's contents: node fields, their masks, and settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldSet {
     pub grid: Grid,
+    /// The scene's unit system, in which every field's [`Quantity`] has its unit.
+    pub units: Units,
     pub fields: Vec<Field>,
     pub masks: Vec<Mask>,
+    /// Vectors and tensors made of fields (written as such in `fields.vti`).
+    pub composites: Vec<Composite>,
     /// The run's settings, written as attributes (in `fields.h5`).
     pub attrs: Vec<(String, Attr)>,
     /// The command line that wrote the set (`fields.h5`'s root attribute `command`).
@@ -50,13 +64,45 @@ pub struct Field {
     pub values: Vec<f64>,
     /// Name of the mask (in [`FieldSet::masks`]) of the nodes where the field is defined.
     pub mask: String,
+    pub quantity: Quantity,
 }
 
 /// Nodes where something is defined (`true`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mask {
     pub name: String,
+    /// What the mask selects, in words (the `description` attribute in `fields.h5`).
+    pub description: String,
     pub valid: Vec<bool>,
+}
+
+/// A vector or a symmetric tensor of the plane, made of scalar fields of the set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Composite {
+    pub name: String,
+    pub kind: CompositeKind,
+    /// The fields of its components: (x, y) of a vector, (xx, xy, yy) of a tensor. They share
+    /// one mask.
+    pub components: Vec<String>,
+}
+
+/// How a [`Composite`]'s components make it up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CompositeKind {
+    /// (x, y): a vector of the plane.
+    Vector,
+    /// (xx, xy, yy): a symmetric tensor of the plane.
+    Tensor,
+}
+
+impl CompositeKind {
+    /// How many components make it up.
+    pub fn len(self) -> usize {
+        match self {
+            CompositeKind::Vector => 2,
+            CompositeKind::Tensor => 3,
+        }
+    }
 }
 
 /// A setting's value.
@@ -127,6 +173,14 @@ pub enum OutputError {
     BadName(String),
     #[error("field `{field}` names mask `{mask}`, which the set does not hold")]
     UnknownMask { field: String, mask: String },
+    #[error("the name `{0}` is reserved for the coordinates, masks or settings")]
+    Reserved(String),
+    #[error("{kind:?} `{name}`: {message}")]
+    BadComposite {
+        name: String,
+        kind: CompositeKind,
+        message: String,
+    },
     #[error("attribute `{name}`: {message}")]
     BadAttr { name: String, message: String },
     #[error("no field `{field}` in the set (it holds: {present})")]
@@ -138,12 +192,14 @@ pub enum OutputError {
 }
 
 impl FieldSet {
-    /// An empty set on `grid`.
-    pub fn new(grid: Grid) -> FieldSet {
+    /// An empty set on `grid`, in the scene units `units`.
+    pub fn new(grid: Grid, units: Units) -> FieldSet {
         FieldSet {
             grid,
+            units,
             fields: Vec::new(),
             masks: Vec::new(),
+            composites: Vec::new(),
             attrs: Vec::new(),
             command: None,
         }
@@ -155,21 +211,48 @@ impl FieldSet {
         self
     }
 
-    /// Adds a mask.
-    pub fn with_mask(mut self, name: &str, valid: Vec<bool>) -> FieldSet {
+    /// Adds a mask that selects what `description` says.
+    pub fn with_mask(mut self, name: &str, description: &str, valid: Vec<bool>) -> FieldSet {
         self.masks.push(Mask {
             name: name.to_string(),
+            description: description.to_string(),
             valid,
         });
         self
     }
 
-    /// Adds a field defined where mask `mask` is true.
-    pub fn with_field(mut self, name: &str, values: Vec<f64>, mask: &str) -> FieldSet {
+    /// Adds a field of `quantity` defined where mask `mask` is true.
+    pub fn with_field(
+        mut self,
+        name: &str,
+        quantity: Quantity,
+        values: Vec<f64>,
+        mask: &str,
+    ) -> FieldSet {
         self.fields.push(Field {
             name: name.to_string(),
             values,
             mask: mask.to_string(),
+            quantity,
+        });
+        self
+    }
+
+    /// Adds the vector `name` with components the fields `x`, `y`.
+    pub fn with_vector(self, name: &str, [x, y]: [&str; 2]) -> FieldSet {
+        self.with_composite(name, CompositeKind::Vector, &[x, y])
+    }
+
+    /// Adds the symmetric tensor `name` with components the fields `xx`, `xy`, `yy`.
+    pub fn with_tensor(self, name: &str, [xx, xy, yy]: [&str; 3]) -> FieldSet {
+        self.with_composite(name, CompositeKind::Tensor, &[xx, xy, yy])
+    }
+
+    fn with_composite(mut self, name: &str, kind: CompositeKind, parts: &[&str]) -> FieldSet {
+        self.composites.push(Composite {
+            name: name.to_string(),
+            kind,
+            components: parts.iter().map(|p| p.to_string()).collect(),
         });
         self
     }
@@ -216,8 +299,9 @@ impl FieldSet {
     }
 
     /// Checks the set against the rules of the module documentation: a grid with nodes, names
-    /// unique and plain, lengths equal to the grid's, masks present, values finite inside
-    /// their masks, no ±∞, numeric attributes finite and text attributes free of NUL.
+    /// unique, plain and not [`RESERVED`], lengths equal to the grid's, masks present, values
+    /// finite inside their masks, no ±∞, composites made of fields that share a mask, numeric
+    /// attributes finite and text attributes free of NUL.
     pub fn check(&self) -> Result<(), OutputError> {
         if self.grid.is_empty() {
             return Err(OutputError::EmptyGrid {
@@ -237,6 +321,9 @@ impl FieldSet {
             })?;
             self.check_values(f, mask)?;
         }
+        self.composites
+            .iter()
+            .try_for_each(|c| self.check_composite(c))?;
         self.attrs
             .iter()
             .try_for_each(|(name, value)| check_attr(name, value))
@@ -246,8 +333,12 @@ impl FieldSet {
         let mut seen = std::collections::HashSet::new();
         let names = self.fields.iter().map(|f| &f.name);
         let names = names.chain(self.masks.iter().map(|m| &m.name));
+        let names = names.chain(self.composites.iter().map(|c| &c.name));
         for name in names {
             check_name(name)?;
+            if RESERVED.contains(&name.as_str()) {
+                return Err(OutputError::Reserved(name.clone()));
+            }
             if !seen.insert(name) {
                 return Err(OutputError::Duplicate(name.clone()));
             }
@@ -260,6 +351,35 @@ impl FieldSet {
             }
         }
         Ok(())
+    }
+
+    /// The components of `c` are fields of the set, as many as its kind has, on one mask.
+    fn check_composite(&self, c: &Composite) -> Result<(), OutputError> {
+        let bad = |message: String| OutputError::BadComposite {
+            name: c.name.clone(),
+            kind: c.kind,
+            message,
+        };
+        if c.components.len() != c.kind.len() {
+            return Err(bad(format!(
+                "{} components, it needs {}",
+                c.components.len(),
+                c.kind.len()
+            )));
+        }
+        let fields = c
+            .components
+            .iter()
+            .map(|n| self.field(n))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| bad(e.to_string()))?;
+        match fields.iter().find(|f| f.mask != fields[0].mask) {
+            Some(f) => Err(bad(format!(
+                "its components lie on different masks (`{}` on `{}`, `{}` on `{}`)",
+                fields[0].name, fields[0].mask, f.name, f.mask
+            ))),
+            None => Ok(()),
+        }
     }
 
     fn check_len(&self, name: &str, found: usize) -> Result<(), OutputError> {
@@ -324,35 +444,47 @@ fn check_attr(name: &str, value: &Attr) -> Result<(), OutputError> {
     })
 }
 
-impl From<&Kinematics> for FieldSet {
+/// What the mask `valid` of [`FieldSet::kinematics`] selects.
+pub const VALID: &str = "nodes with grains in the window, ahead of the face (or at or below the \
+     tip's row), with a neighbour along each axis: where V, L, D and a are defined";
+
+impl FieldSet {
     /// The kinematics fields (`vx, vy, Lxx, Lxy, Lyx, Lyy, Dxx, Dxy, Dyy, Dnorm, dilatation,
-    /// spin, Dnn, Dtt, Dnt, ax, ay`) on the mask `valid`, with the window's time as `t`.
-    fn from(k: &Kinematics) -> FieldSet {
+    /// spin, Dnn, Dtt, Dnt, ax, ay`) on the mask `valid`, the vectors `V` (vx, vy) and `a`
+    /// (ax, ay) and the tensor `D` (Dxx, Dxy, Dyy), with the window's time as `t`, in the
+    /// scene units `units`.
+    pub fn kinematics(k: &Kinematics, units: Units) -> FieldSet {
+        use Quantity::{Acceleration, Rate, Velocity};
         let fields = [
-            ("vx", &k.vx),
-            ("vy", &k.vy),
-            ("Lxx", &k.lxx),
-            ("Lxy", &k.lxy),
-            ("Lyx", &k.lyx),
-            ("Lyy", &k.lyy),
-            ("Dxx", &k.dxx),
-            ("Dxy", &k.dxy),
-            ("Dyy", &k.dyy),
-            ("Dnorm", &k.dnorm),
-            ("dilatation", &k.dilatation),
-            ("spin", &k.spin),
-            ("Dnn", &k.dnn),
-            ("Dtt", &k.dtt),
-            ("Dnt", &k.dnt),
-            ("ax", &k.ax),
-            ("ay", &k.ay),
+            ("vx", Velocity, &k.vx),
+            ("vy", Velocity, &k.vy),
+            ("Lxx", Rate, &k.lxx),
+            ("Lxy", Rate, &k.lxy),
+            ("Lyx", Rate, &k.lyx),
+            ("Lyy", Rate, &k.lyy),
+            ("Dxx", Rate, &k.dxx),
+            ("Dxy", Rate, &k.dxy),
+            ("Dyy", Rate, &k.dyy),
+            ("Dnorm", Rate, &k.dnorm),
+            ("dilatation", Rate, &k.dilatation),
+            ("spin", Rate, &k.spin),
+            ("Dnn", Rate, &k.dnn),
+            ("Dtt", Rate, &k.dtt),
+            ("Dnt", Rate, &k.dnt),
+            ("ax", Acceleration, &k.ax),
+            ("ay", Acceleration, &k.ay),
         ];
-        let set = FieldSet::new(k.grid)
-            .with_mask("valid", k.valid.clone())
+        let set = FieldSet::new(k.grid, units)
+            .with_mask("valid", VALID, k.valid.clone())
             .with_attr("t", k.t);
-        fields.into_iter().fold(set, |set, (name, values)| {
-            set.with_field(name, values.clone(), "valid")
-        })
+        fields
+            .into_iter()
+            .fold(set, |set, (name, quantity, values)| {
+                set.with_field(name, quantity, values.clone(), "valid")
+            })
+            .with_vector("V", ["vx", "vy"])
+            .with_vector("a", ["ax", "ay"])
+            .with_tensor("D", ["Dxx", "Dxy", "Dyy"])
     }
 }
 
@@ -368,9 +500,14 @@ mod tests {
             nx: 3,
             ny: 2,
         };
-        FieldSet::new(grid)
-            .with_mask("valid", vec![true, true, false, true, true, true])
-            .with_field("p", vec![1.0, 2.0, f64::NAN, 4.0, 5.0, 6.0], "valid")
+        FieldSet::new(grid, Units::Lj)
+            .with_mask("valid", "test", vec![true, true, false, true, true, true])
+            .with_field(
+                "p",
+                Quantity::Stress,
+                vec![1.0, 2.0, f64::NAN, 4.0, 5.0, 6.0],
+                "valid",
+            )
     }
 
     #[test]
@@ -400,15 +537,23 @@ mod tests {
 
     #[test]
     fn names_lengths_masks_and_attributes_are_checked() {
-        let e = set().with_field("p", vec![0.0; 6], "valid").check();
+        let e = set()
+            .with_field("p", Quantity::Stress, vec![0.0; 6], "valid")
+            .check();
         assert!(matches!(e, Err(OutputError::Duplicate(n)) if n == "p"));
-        let e = set().with_mask("p", vec![true; 6]).check();
+        let e = set().with_mask("p", "", vec![true; 6]).check();
         assert!(matches!(e, Err(OutputError::Duplicate(n)) if n == "p"));
-        let e = set().with_field("a/b", vec![0.0; 6], "valid").check();
+        let e = set()
+            .with_field("a/b", Quantity::Stress, vec![0.0; 6], "valid")
+            .check();
         assert!(matches!(e, Err(OutputError::BadName(_))));
-        let e = set().with_field("q", vec![0.0; 5], "valid").check();
+        let e = set()
+            .with_field("q", Quantity::Stress, vec![0.0; 5], "valid")
+            .check();
         assert!(matches!(e, Err(OutputError::Length { found: 5, .. })));
-        let e = set().with_field("q", vec![0.0; 6], "yield").check();
+        let e = set()
+            .with_field("q", Quantity::Stress, vec![0.0; 6], "yield")
+            .check();
         assert!(matches!(e, Err(OutputError::UnknownMask { .. })));
         let e = set().with_attr("beta", f64::INFINITY).check();
         assert!(matches!(e, Err(OutputError::BadAttr { .. })));
@@ -420,5 +565,31 @@ mod tests {
             s.check(),
             Err(OutputError::EmptyGrid { nx: 3, ny: 0 })
         ));
+    }
+
+    #[test]
+    fn reserved_names_and_bad_composites_are_refused() {
+        let e = set()
+            .with_field("X", Quantity::Length, vec![0.0; 6], "valid")
+            .check();
+        assert!(matches!(e, Err(OutputError::Reserved(n)) if n == "X"));
+        let e = set().with_mask("masks", "", vec![true; 6]).check();
+        assert!(matches!(e, Err(OutputError::Reserved(_))));
+        let two = || {
+            set()
+                .with_mask("other", "", vec![true; 6])
+                .with_field("q", Quantity::Stress, vec![0.0; 6], "other")
+                .with_field("r", Quantity::Stress, vec![0.0; 6], "valid")
+        };
+        assert!(two().with_vector("v", ["p", "r"]).check().is_ok());
+        let e = two().with_vector("v", ["p", "q"]).check().unwrap_err();
+        assert!(e.to_string().contains("different masks"), "{e}");
+        let e = two()
+            .with_tensor("s", ["p", "r", "nope"])
+            .check()
+            .unwrap_err();
+        assert!(e.to_string().contains("no field `nope`"), "{e}");
+        let e = two().with_vector("p", ["p", "r"]).check().unwrap_err();
+        assert!(matches!(e, OutputError::Duplicate(n) if n == "p"));
     }
 }

@@ -3,7 +3,13 @@
 //! One piece with `WholeExtent = "0 nx−1 0 ny−1 0 0"`, `Origin = "X0 Y0 0"` (node (0, 0)) and
 //! `Spacing = "h h h"`; VTK's point order (X fastest) is the fields' row-major order. Every
 //! field is a `Float64` point array, NaN outside its mask (ParaView shows NaN in its "NaN
-//! colour" and thresholds ignore it); every mask is a `UInt8` point array (1 valid, 0 not),
+//! colour" and thresholds ignore it); then every vector ([`super::CompositeKind::Vector`], e.g.
+//! `V`) a 3-component `Float64` array (x, y, 0), and every tensor (e.g. `D`, `sigma`) a
+//! 9-component one in VTK's order (xx, xy, xz, yx, yy, yz, zx, zy, zz): the tensor of the
+//! plane, symmetric, its out-of-plane components 0 (for σ that is not a plane-strain σ_zz); a
+//! node outside the components' mask is NaN in every component. The first field, vector and
+//! tensor are `PointData`'s active `Scalars`, `Vectors` and `Tensors` (ParaView's Glyph
+//! orients by the active vectors). Last, every mask is a `UInt8` point array (1 valid, 0 not),
 //! e.g. `valid`. The arrays are `format="appended"`: after the XML, `<AppendedData
 //! encoding="raw">`, an underscore, then per array a UInt64 little-endian byte count and the
 //! little-endian values, each array's `offset` counted from the byte after the underscore
@@ -12,7 +18,7 @@
 //! Settings are not written here (they are in `fields.h5`). The file obeys the writing rules
 //! of [`crate::output`].
 
-use super::{FieldSet, OutputError};
+use super::{Composite, CompositeKind, FieldSet, OutputError};
 use rayon::prelude::*;
 use std::fmt::Write;
 use std::path::Path;
@@ -31,23 +37,82 @@ pub fn vti_parts(set: &FieldSet) -> Result<Vec<Vec<u8>>, OutputError> {
     set.check()?;
     let blocks = appended_blocks(set);
     let mut parts = vec![xml_head(set, &blocks).into_bytes()];
-    parts.extend(blocks.into_iter().map(|(_, _, block)| block));
+    parts.extend(blocks.into_iter().map(|b| b.bytes));
     parts.push(b"\n  </AppendedData>\n</VTKFile>\n".to_vec());
     Ok(parts)
 }
 
-/// (type, name, appended block: byte count and values) of every array, fields then masks.
-fn appended_blocks(set: &FieldSet) -> Vec<(&'static str, &str, Vec<u8>)> {
-    let fields = set.fields.par_iter().map(|f| {
-        let values = set.written_values(f);
-        let bytes = values.iter().flat_map(|v| v.to_le_bytes());
-        ("Float64", f.name.as_str(), block(8 * values.len(), bytes))
+/// One point array: its VTK type, name, components and appended block (byte count and
+/// values).
+struct Block<'a> {
+    ty: &'static str,
+    name: &'a str,
+    components: usize,
+    bytes: Vec<u8>,
+}
+
+/// The appended blocks of every array: fields, vectors and tensors, masks.
+fn appended_blocks(set: &FieldSet) -> Vec<Block<'_>> {
+    let floats = |name, components, values: Vec<f64>| Block {
+        ty: "Float64",
+        name,
+        components,
+        bytes: block(
+            8 * values.len(),
+            values.iter().flat_map(|v| v.to_le_bytes()),
+        ),
+    };
+    let fields = set
+        .fields
+        .par_iter()
+        .map(|f| floats(f.name.as_str(), 1, set.written_values(f)));
+    let composites = set.composites.par_iter().map(|c| {
+        let (components, values) = composite_values(set, c);
+        floats(c.name.as_str(), components, values)
     });
-    let masks = set.masks.par_iter().map(|m| {
-        let bytes = m.valid.iter().map(|&v| u8::from(v));
-        ("UInt8", m.name.as_str(), block(m.valid.len(), bytes))
+    let masks = set.masks.par_iter().map(|m| Block {
+        ty: "UInt8",
+        name: m.name.as_str(),
+        components: 1,
+        bytes: block(m.valid.len(), m.valid.iter().map(|&v| u8::from(v))),
     });
-    fields.chain(masks).collect()
+    fields.chain(composites).chain(masks).collect()
+}
+
+/// The VTK components of composite `c` (3 for a vector, 9 for a tensor) and their values,
+/// point by point: its components' written values in place, 0 out of the plane, every
+/// component NaN where the components' mask is false. `c` is checked ([`FieldSet::check`]).
+fn composite_values(set: &FieldSet, c: &Composite) -> (usize, Vec<f64>) {
+    let parts: Vec<Vec<f64>> = c
+        .components
+        .iter()
+        .map(|n| set.written_values(set.field(n).expect("checked composite")))
+        .collect();
+    // Where each VTK component comes from: a part, or None for 0.
+    let layout: &[Option<usize>] = match c.kind {
+        CompositeKind::Vector => &[Some(0), Some(1), None],
+        CompositeKind::Tensor => &[
+            Some(0),
+            Some(1),
+            None,
+            Some(1),
+            Some(2),
+            None,
+            None,
+            None,
+            None,
+        ],
+    };
+    let mut values = Vec::with_capacity(layout.len() * set.grid.len());
+    for k in 0..set.grid.len() {
+        let masked = parts[0][k].is_nan();
+        values.extend(layout.iter().map(|slot| match slot {
+            _ if masked => f64::NAN,
+            Some(p) => parts[*p][k],
+            None => 0.0,
+        }));
+    }
+    (layout.len(), values)
 }
 
 /// An appended block: the UInt64 count of the `len` bytes `data`, then `data`.
@@ -59,7 +124,7 @@ fn block(len: usize, data: impl Iterator<Item = u8>) -> Vec<u8> {
 }
 
 /// The XML up to and including the underscore that starts the appended data.
-fn xml_head(set: &FieldSet, blocks: &[(&str, &str, Vec<u8>)]) -> String {
+fn xml_head(set: &FieldSet, blocks: &[Block]) -> String {
     let g = set.grid;
     let extent = format!(
         "0 {} 0 {} 0 0",
@@ -79,22 +144,36 @@ fn xml_head(set: &FieldSet, blocks: &[(&str, &str, Vec<u8>)]) -> String {
         h = g.h
     );
     let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
-    match set.fields.first() {
-        Some(f) => {
-            let _ = writeln!(s, "      <PointData Scalars=\"{}\">", f.name);
-        }
-        None => s.push_str("      <PointData>\n"),
-    }
+    let _ = writeln!(s, "      <PointData{}>", active_arrays(set));
     let mut offset = 0;
-    for (ty, name, block) in blocks {
+    for b in blocks {
         let _ = writeln!(
             s,
-            "        <DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"1\" \
-             format=\"appended\" offset=\"{offset}\"/>"
+            "        <DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" \
+             format=\"appended\" offset=\"{offset}\"/>",
+            b.ty, b.name, b.components
         );
-        offset += block.len();
+        offset += b.bytes.len();
     }
     s.push_str("      </PointData>\n      <CellData>\n      </CellData>\n");
     s.push_str("    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _");
     s
+}
+
+/// `PointData`'s attributes naming the active scalars, vectors and tensors (the first of each).
+fn active_arrays(set: &FieldSet) -> String {
+    let first = |kind| {
+        set.composites
+            .iter()
+            .find(|c| c.kind == kind)
+            .map(|c| c.name.as_str())
+    };
+    [
+        ("Scalars", set.fields.first().map(|f| f.name.as_str())),
+        ("Vectors", first(CompositeKind::Vector)),
+        ("Tensors", first(CompositeKind::Tensor)),
+    ]
+    .into_iter()
+    .filter_map(|(key, name)| name.map(|n| format!(" {key}=\"{n}\"")))
+    .collect()
 }

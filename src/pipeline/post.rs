@@ -1,16 +1,19 @@
 //! From the binned field to forces and fields (docs/METHOD.md §4.3–4.9): mask behind the face,
 //! smooth (R smooth.spline), differentiate, solve the kinetics per window, and write
-//! `forces.json` (a [`ForcesReport`]), `fields.h5`, `fields.vti` and an optional profile.
+//! `forces.json` (a [`ForcesReport`]), `fields.h5`, `fields.vti`, `geometry.vtp` and an
+//! optional profile.
 
 use super::report::ForcesReport;
 use crate::grid::{BinnedField, Grid, Window};
 use crate::kinematics::Kinematics;
 use crate::kinematics::diff::{EdgeOrder, NoSlipFace};
 use crate::kinematics::fields::{VelocityField, kinematics};
+use crate::kinetics::Face;
 use crate::kinetics::force::DemForce;
 use crate::kinetics::surface::SolidFraction;
 use crate::kinetics::{KineticsInput, KineticsResult, SurfaceInput, solve};
-use crate::output::FieldSet;
+use crate::output::vtp::Polyline;
+use crate::output::{FieldSet, Quantity};
 use crate::scene::Scene;
 use crate::smooth::grid::smooth_fields;
 use crate::util::fs::OutputSet;
@@ -50,6 +53,8 @@ pub struct PostInput<'a> {
 pub struct PostResult {
     pub kinematics: Vec<Kinematics>,
     pub kinetics: Vec<KineticsResult>,
+    /// Height of the blade's top above the tip, as the kinetics took it.
+    pub blade_top: f64,
 }
 
 /// The velocity of each window, masked behind the face above the tip and smoothed (METHOD.md
@@ -121,6 +126,7 @@ pub fn solve_windows(
         face_wall(scene),
     )?;
     let g = &input.field.grid;
+    let blade_top = input.blade_top.unwrap_or(scene.plough.depth);
     let kinetics = kin
         .iter()
         .zip(&input.field.windows)
@@ -136,12 +142,11 @@ pub fn solve_windows(
                     full_column_x: full_column_x(g, w),
                 })
             };
-            let blade_top = input.blade_top.or(Some(scene.plough.depth));
             solve(&KineticsInput {
                 kin: k,
                 surface,
                 scene,
-                blade_top,
+                blade_top: Some(blade_top),
                 density_override: density,
             })
             .map_err(anyhow::Error::from)
@@ -150,20 +155,53 @@ pub fn solve_windows(
     Ok(PostResult {
         kinematics: kin,
         kinetics,
+        blade_top,
     })
 }
 
-/// The fields of a window as written to `fields.h5` and `fields.vti`.
+/// What the mask `bed` of [`field_set`] selects.
+pub const BED: &str = "valid nodes of the bed, at or below the free surface: where p and sigma \
+     are given (the ODE (5.6) on `integrated`, lithostatic rho g (Y_s - Y) elsewhere; the \
+     flowing nodes are `yield`)";
+
+/// The nodes where p and σ are written: p is defined (a valid node of the bed) and the node
+/// lies at or below the free surface. The kinetics gives p = 0 at the valid nodes above it
+/// (no overburden) and σ = 0 with it; written as 0 they read as a static bed under no load,
+/// so they are masked (NaN) with the rest of the air.
+pub fn bed_mask(k: &KineticsResult) -> Vec<bool> {
+    let g = &k.grid;
+    (0..g.len())
+        .map(|n| {
+            let (ix, iy) = g.coords(n);
+            k.pressure[n].is_finite() && k.surface.below(g, ix, iy)
+        })
+        .collect()
+}
+
+/// The fields of a window as written to `fields.h5` and `fields.vti`: the kinematics
+/// ([`FieldSet::kinematics`]), p and σ on the mask `bed` ([`bed_mask`]) with σ also as the
+/// tensor `sigma`, the masks `yield` and `integrated`, and the settings.
 pub fn field_set(kin: &Kinematics, k: &KineticsResult, scene: &Scene) -> FieldSet {
-    let has_p: Vec<bool> = k.pressure.iter().map(|p| p.is_finite()).collect();
-    FieldSet::from(kin)
-        .with_mask("has_pressure", has_p)
-        .with_mask("yield", k.flowing.clone())
-        .with_mask("integrated", k.integrated.clone())
-        .with_field("pressure", k.pressure.clone(), "has_pressure")
-        .with_field("sxx", k.stress.sxx.clone(), "has_pressure")
-        .with_field("sxy", k.stress.sxy.clone(), "has_pressure")
-        .with_field("syy", k.stress.syy.clone(), "has_pressure")
+    let stress = |set: FieldSet, name: &str, values: &[f64]| {
+        set.with_field(name, Quantity::Stress, values.to_vec(), "bed")
+    };
+    let set = FieldSet::kinematics(kin, scene.units)
+        .with_mask("bed", BED, bed_mask(k))
+        .with_mask(
+            "yield",
+            "flowing nodes: |D| > beta |D|_max, ahead of the face, below the free surface",
+            k.flowing.clone(),
+        )
+        .with_mask(
+            "integrated",
+            "nodes where p comes from the ODE (5.6), along each row's flowing run",
+            k.integrated.clone(),
+        );
+    let set = stress(set, "pressure", &k.pressure);
+    let set = stress(set, "sxx", &k.stress.sxx);
+    let set = stress(set, "sxy", &k.stress.sxy);
+    stress(set, "syy", &k.stress.syy)
+        .with_tensor("sigma", ["sxx", "sxy", "syy"])
         .with_attr(
             "spar",
             serde_json::to_string(&scene.espm.spar).unwrap_or_default(),
@@ -176,8 +214,42 @@ pub fn field_set(kin: &Kinematics, k: &KineticsResult, scene: &Scene) -> FieldSe
         .with_attr("rheology", k.rheology)
 }
 
-/// Writes `forces.json`, `fields.h5`, `fields.vti` (last window) and the profile into the
-/// output set `set`; returns the paths they will have in `OUT` once the set is committed.
+/// `part` of the plough's face in `geometry.vtp`.
+pub const PART_FACE: i32 = 0;
+/// `part` of the free surface in `geometry.vtp`.
+pub const PART_SURFACE: i32 = 1;
+
+/// The lines of `geometry.vtp`, in the plough frame: the face from the tip to the blade's top
+/// `blade_top` ([`PART_FACE`]), and the free surface Y_s(X) through the columns that have one,
+/// one line per run of such columns of two or more ([`PART_SURFACE`]).
+pub fn geometry(k: &KineticsResult, alpha_deg: f64, blade_top: f64) -> Vec<Polyline> {
+    let face = Face::new(alpha_deg);
+    let mut lines = vec![Polyline {
+        part: PART_FACE,
+        points: vec![[0.0, 0.0], [face.x_p(blade_top), blade_top]],
+    }];
+    let g = &k.grid;
+    let mut run: Vec<[f64; 2]> = Vec::new();
+    for ix in 0..=g.nx {
+        match k.surface.at(ix) {
+            Some(y) if ix < g.nx => run.push([g.x(ix), y]),
+            _ => {
+                if run.len() >= 2 {
+                    lines.push(Polyline {
+                        part: PART_SURFACE,
+                        points: std::mem::take(&mut run),
+                    });
+                }
+                run.clear();
+            }
+        }
+    }
+    lines
+}
+
+/// Writes `forces.json`, `fields.h5`, `fields.vti`, `geometry.vtp` (last window) and the
+/// profile into the output set `set`; returns the paths they will have in `OUT` once the set
+/// is committed.
 pub fn write_outputs(
     set: &OutputSet,
     result: &PostResult,
@@ -203,7 +275,10 @@ pub fn write_outputs(
         },
     );
     wrote_h5?;
-    let mut written = vec![h5, vti?];
+    let lines = geometry(k, scene.plough.angle_deg, result.blade_top);
+    let vtp =
+        crate::output::vtp::vtp_text(&lines, &set.final_path(&set.dir().join("geometry.vtp")))?;
+    let mut written = vec![h5, vti?, set.write("geometry.vtp", vtp.as_bytes())?];
     if let Some(y) = profile_y {
         written.push(crate::output::profile::write_profile(
             &fields,
