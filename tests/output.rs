@@ -764,3 +764,108 @@ fn compare_refuses_different_grids_and_names_both_files() {
     assert!(err.contains("a.h5") && err.contains("b.h5"), "{err}");
     assert!(err.contains("h = 0.25"), "{err}");
 }
+
+/// The numbers of the ASCII `DataArray` named `name` (or, for `name` = "Points", the
+/// points') in a `.vtp` text.
+fn vtp_array(text: &str, name: &str) -> Vec<f64> {
+    let key = if name == "Points" {
+        "<Points>".to_string()
+    } else {
+        format!("Name=\"{name}\"")
+    };
+    let key = text.find(&key).unwrap_or_else(|| panic!("no {name}"));
+    // The first DataArray that ends after the key: the named one, or the first of <Points>.
+    let close = key + text[key..].find("</DataArray>").unwrap();
+    let open = text[..close].rfind("<DataArray").unwrap();
+    let body = &text[open..close];
+    let body = &body[body.find('>').unwrap() + 1..];
+    body.split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+/// A run on the LIGGGHTS fixture writes one set of masked fields to both files: every field of
+/// `fields.vti` equals `fields.h5`'s bit for bit, p and σ are NaN exactly off `bed` (no 0
+/// above the free surface), `V` and `sigma` are the vector and tensor of their components, and
+/// `geometry.vtp` holds the face and a free surface above every `bed` node.
+#[test]
+fn a_run_writes_the_same_masked_fields_to_h5_and_vti_and_its_geometry() {
+    let _serial = serial();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let fixture = util::repo("fixtures/liggghts/plough_small");
+    let o = util::espm_post(&[fixture.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", util::text(&o));
+    let set = read_h5(&out.join("fields.h5")).unwrap();
+    let vti = parse_vti(&std::fs::read(out.join("fields.vti")).unwrap());
+    let array = |name: &str| {
+        let a = vti.arrays.iter().find(|a| a.0 == name);
+        a.unwrap_or_else(|| panic!("no {name} in fields.vti"))
+    };
+    for f in &set.fields {
+        assert_bits(&floats(&array(&f.name).3), &f.values, &f.name);
+    }
+    let bed = &set.mask("bed").unwrap().valid;
+    let bytes: Vec<u8> = bed.iter().map(|&b| u8::from(b)).collect();
+    assert_eq!(array("bed").3, bytes, "the mask bed");
+    let p = &set.field("pressure").unwrap().values;
+    for (k, v) in p.iter().enumerate() {
+        assert_eq!(v.is_nan(), !bed[k], "p at node {k}: {v}, bed {}", bed[k]);
+    }
+    let zeros = p.iter().filter(|&&v| v == 0.0).count();
+    assert_eq!(zeros, 0, "p = 0 is written at {zeros} nodes");
+    let sigma = floats(&array("sigma").3);
+    let sxy = &set.field("sxy").unwrap().values;
+    let v = floats(&array("V").3);
+    let vy = &set.field("vy").unwrap().values;
+    for k in 0..set.grid.len() {
+        assert_eq!(
+            sigma[9 * k + 1].to_bits(),
+            sxy[k].to_bits(),
+            "sigma_xy at {k}"
+        );
+        assert_eq!(
+            sigma[9 * k + 3].to_bits(),
+            sxy[k].to_bits(),
+            "sigma_yx at {k}"
+        );
+        assert_eq!(v[3 * k + 1].to_bits(), vy[k].to_bits(), "V_y at {k}");
+    }
+    check_geometry(
+        &std::fs::read_to_string(out.join("geometry.vtp")).unwrap(),
+        &set,
+    );
+}
+
+/// The face from the tip up the 50° line to the blade's top (4.876 above the tip in the
+/// fixture's deck), then the free surface through grid columns, above each column's `bed`.
+fn check_geometry(text: &str, set: &FieldSet) {
+    let xyz = vtp_array(text, "Points");
+    let offsets = vtp_array(text, "offsets");
+    let parts = vtp_array(text, "part");
+    assert_eq!(parts.len(), offsets.len());
+    assert_eq!(parts[0], 0.0, "the face first");
+    assert_eq!(offsets[0], 2.0, "the face is one segment");
+    assert!(parts[1..].iter().all(|&p| p == 1.0), "{parts:?}");
+    let tan = 50f64.to_radians().tan();
+    assert_eq!(&xyz[..3], [0.0, 0.0, 0.0], "the face starts at the tip");
+    let (x, y) = (xyz[3], xyz[4]);
+    assert!(
+        (x + y / tan).abs() < 1e-9 && (y - 4.876).abs() < 0.01,
+        "face top ({x}, {y})"
+    );
+    let g = set.grid;
+    let bed = &set.mask("bed").unwrap().valid;
+    let surface: Vec<(f64, f64)> = xyz[6..].chunks(3).map(|p| (p[0], p[1])).collect();
+    for ix in 0..g.nx {
+        let top = (0..g.ny)
+            .filter(|&iy| bed[g.index(ix, iy)])
+            .map(|iy| g.y(iy))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let ys = surface.iter().find(|s| (s.0 - g.x(ix)).abs() < 1e-9);
+        match ys {
+            Some(&(_, ys)) => assert!(top <= ys + 1e-9, "X = {}: bed at {top} > Y_s {ys}", g.x(ix)),
+            None => assert!(top.is_infinite(), "X = {}: bed nodes, no surface", g.x(ix)),
+        }
+    }
+}

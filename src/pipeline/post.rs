@@ -160,20 +160,21 @@ pub fn solve_windows(
 }
 
 /// What the mask `bed` of [`field_set`] selects.
-pub const BED: &str = "valid nodes of the bed, at or below the free surface: where p and sigma \
-     are given (the ODE (5.6) on `integrated`, lithostatic rho g (Y_s - Y) elsewhere; the \
+pub const BED: &str = "valid nodes of the bed, at or below the free surface, in columns that \
+     have one: where p and sigma are given (the ODE (5.6) on `integrated`, lithostatic rho g (Y_s - Y) elsewhere; the \
      flowing nodes are `yield`)";
 
-/// The nodes where p and σ are written: p is defined (a valid node of the bed) and the node
-/// lies at or below the free surface. The kinetics gives p = 0 at the valid nodes above it
-/// (no overburden) and σ = 0 with it; written as 0 they read as a static bed under no load,
-/// so they are masked (NaN) with the rest of the air.
+/// The nodes where p and σ are written: p is defined (a valid node of the bed), the node's
+/// column has a free surface Y_s, and the node lies at or below the free surface. The
+/// kinetics gives p = 0 (and σ = 0) at the valid nodes above the surface, and in the columns
+/// without a Y_s (behind the face, where only the rows at or below the tip's row are bed);
+/// written as 0 they would read as a bed under no load, so they are masked (NaN).
 pub fn bed_mask(k: &KineticsResult) -> Vec<bool> {
     let g = &k.grid;
     (0..g.len())
         .map(|n| {
             let (ix, iy) = g.coords(n);
-            k.pressure[n].is_finite() && k.surface.below(g, ix, iy)
+            k.pressure[n].is_finite() && k.surface.at(ix).is_some() && k.surface.below(g, ix, iy)
         })
         .collect()
 }

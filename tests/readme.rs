@@ -1,0 +1,175 @@
+//! The README's walkthrough, "From LIGGGHTS dumps to a force plot and a ParaView view", run as
+//! it is written: its code blocks are taken from README.md and run, in a temporary directory
+//! that holds a copy of `fixtures/liggghts/plough_small`, with the built `espm-post` on PATH.
+//! The `sh` blocks run in bash (`-euo pipefail`), the `python` block in Debian's python3
+//! (h5py). A missing h5py or pvpython skips its block with a message, and fails the test when
+//! `CI` is set.
+
+mod util;
+
+use espm::output::h5::read_h5;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use util::{DEBIAN_PYTHON, repo, require_h5py, require_tool};
+
+const HEADING: &str = "## From LIGGGHTS dumps to a force plot and a ParaView view";
+
+/// The walkthrough's text: from its heading to the next heading of its level.
+fn section() -> String {
+    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+    let start = readme
+        .find(&format!("\n{HEADING}\n"))
+        .expect("README.md has the walkthrough's heading");
+    let body = &readme[start + HEADING.len() + 2..];
+    let end = body.find("\n## ").unwrap_or(body.len());
+    body[..end].to_string()
+}
+
+/// The fenced code blocks of `text`: (info string, code).
+fn blocks(text: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut open: Option<(String, String)> = None;
+    for line in text.lines() {
+        match (&mut open, line.strip_prefix("```")) {
+            (None, Some(info)) => open = Some((info.trim().to_string(), String::new())),
+            (Some(_), Some("")) => out.push(open.take().unwrap()),
+            (Some((_, code)), _) => {
+                code.push_str(line);
+                code.push('\n');
+            }
+            (None, None) => {}
+        }
+    }
+    assert!(open.is_none(), "an unclosed code block in the walkthrough");
+    out
+}
+
+/// A temporary directory holding `fixtures/liggghts/plough_small` as in the repository.
+fn workspace() -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let rel = "fixtures/liggghts/plough_small";
+    let dest = tmp.path().join(rel);
+    std::fs::create_dir_all(&dest).unwrap();
+    for e in std::fs::read_dir(repo(rel)).unwrap() {
+        let e = e.unwrap();
+        assert!(e.file_type().unwrap().is_file(), "{:?}", e.path());
+        std::fs::copy(e.path(), dest.join(e.file_name())).unwrap();
+    }
+    let root = tmp.path().to_path_buf();
+    (tmp, root)
+}
+
+/// PATH with the built `espm-post` first.
+fn path_with_binary() -> std::ffi::OsString {
+    let bin = Path::new(env!("CARGO_BIN_EXE_espm-post")).parent().unwrap();
+    let rest = std::env::var_os("PATH").unwrap_or_default();
+    std::env::join_paths(std::iter::once(bin.to_path_buf()).chain(std::env::split_paths(&rest)))
+        .unwrap()
+}
+
+/// Runs `program args… code` in `dir`; returns stdout, panicking with the output on failure.
+fn run(program: &str, args: &[&str], code: &str, dir: &Path) -> String {
+    let out = Command::new(program)
+        .args(args)
+        .arg(code)
+        .current_dir(dir)
+        .env("PATH", path_with_binary())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{program} failed on\n{code}\nstdout:\n{stdout}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn the_walkthrough_runs_as_written() {
+    let blocks = blocks(&section());
+    let infos: Vec<&str> = blocks.iter().map(|b| b.0.as_str()).collect();
+    assert_eq!(infos, ["sh", "python", "sh"], "the walkthrough's blocks");
+    let (_tmp, root) = workspace();
+
+    let printed = run("bash", &["-euo", "pipefail", "-c"], &blocks[0].1, &root);
+    assert!(printed.contains("ESPM force per unit width"), "{printed}");
+    let out = root.join("walk/out");
+    for file in [
+        "forces.json",
+        "forces_timeseries.csv",
+        "plots/forces_timeseries_fx.png",
+        "plots/forces_timeseries_fy.png",
+        "plots/pressure.png",
+        "fields.h5",
+        "fields.vti",
+        "geometry.vtp",
+    ] {
+        assert!(out.join(file).is_file(), "walk/out/{file} is missing");
+    }
+    let scene = std::fs::read_to_string(root.join("walk/scene.toml")).unwrap();
+    assert!(scene.contains("# measured"), "a drafted scene: {scene}");
+
+    if require_h5py() {
+        check_python_example(&blocks[1].1, &root, &out);
+    }
+    if require_tool("pvpython") {
+        run("bash", &["-euo", "pipefail", "-c"], &blocks[2].1, &root);
+        let state = std::fs::read_to_string(root.join("walk/view.pvsm")).unwrap();
+        for needle in ["walk/out/fields.vti", "walk/out/geometry.vtp", "Glyph"] {
+            assert!(state.contains(needle), "walk/view.pvsm lacks {needle}");
+        }
+    }
+}
+
+/// The Python example prints the unit, the node count of `bed`, the command, and p along
+/// the row Y = 1 as `fields.h5` holds it.
+fn check_python_example(code: &str, root: &Path, out: &Path) {
+    let printed = run(DEBIAN_PYTHON, &["-c"], code, root);
+    let set = read_h5(&out.join("fields.h5")).unwrap();
+    let bed = set
+        .mask("bed")
+        .unwrap()
+        .valid
+        .iter()
+        .filter(|&&b| b)
+        .count();
+    let mut lines = printed.lines();
+    let head = lines.next().unwrap();
+    let want =
+        format!("p in lj stress on {bed} nodes, by espm-post fixtures/liggghts/plough_small");
+    assert!(head.starts_with(&want), "{head}\nwanted {want}");
+    let g = set.grid;
+    let row = g.row_of(1.0).unwrap();
+    let p = set.written_values(set.field("pressure").unwrap());
+    let want: Vec<(f64, f64)> = (0..g.nx)
+        .map(|ix| (g.x(ix), p[g.index(ix, row)]))
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    let got: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let l = l.strip_prefix("X = ").unwrap_or_else(|| panic!("{l}"));
+            let (x, v) = l.split_once("  p = ").unwrap();
+            (x.trim().parse().unwrap(), v.trim().parse().unwrap())
+        })
+        .collect();
+    assert!(!want.is_empty(), "row Y = 1 has pressures");
+    assert_eq!(got.len(), want.len(), "{printed}");
+    for ((gx, gv), (wx, wv)) in got.iter().zip(&want) {
+        assert!((gx - wx).abs() < 1e-9, "X {gx} vs {wx}");
+        assert!((gv - wv).abs() <= 5e-5 + 1e-12 * wv.abs(), "p {gv} vs {wv}");
+    }
+}
+
+#[test]
+fn the_block_reader_finds_fenced_blocks_and_their_languages() {
+    let text = "a\n```sh\necho 1\necho 2\n```\nb\n```python\nprint(3)\n```\n";
+    let b = blocks(text);
+    assert_eq!(
+        b,
+        [
+            ("sh".to_string(), "echo 1\necho 2\n".to_string()),
+            ("python".to_string(), "print(3)\n".to_string())
+        ]
+    );
+}
