@@ -97,7 +97,7 @@ pub enum CompositeKind {
 
 impl CompositeKind {
     /// How many components make it up.
-    pub fn len(self) -> usize {
+    pub fn components(self) -> usize {
         match self {
             CompositeKind::Vector => 2,
             CompositeKind::Tensor => 3,
@@ -360,11 +360,11 @@ impl FieldSet {
             kind: c.kind,
             message,
         };
-        if c.components.len() != c.kind.len() {
+        if c.components.len() != c.kind.components() {
             return Err(bad(format!(
                 "{} components, it needs {}",
                 c.components.len(),
-                c.kind.len()
+                c.kind.components()
             )));
         }
         let fields = c

@@ -104,8 +104,8 @@ fn composite_values(set: &FieldSet, c: &Composite) -> (usize, Vec<f64>) {
         ],
     };
     let mut values = Vec::with_capacity(layout.len() * set.grid.len());
-    for k in 0..set.grid.len() {
-        let masked = parts[0][k].is_nan();
+    for (k, first) in parts[0].iter().enumerate() {
+        let masked = first.is_nan();
         values.extend(layout.iter().map(|slot| match slot {
             _ if masked => f64::NAN,
             Some(p) => parts[*p][k],
