@@ -67,7 +67,8 @@ fn path_with_binary() -> std::ffi::OsString {
         .unwrap()
 }
 
-/// Runs `program args… code` in `dir`; returns stdout, panicking with the output on failure.
+/// Runs `program args… code` in `dir`; returns stdout, panicking with the output on failure
+/// or when stderr reports an error (VTK's readers report one and go on).
 fn run(program: &str, args: &[&str], code: &str, dir: &Path) -> String {
     let out = Command::new(program)
         .args(args)
@@ -77,10 +78,10 @@ fn run(program: &str, args: &[&str], code: &str, dir: &Path) -> String {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        out.status.success(),
-        "{program} failed on\n{code}\nstdout:\n{stdout}\nstderr:\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        out.status.success() && !stderr.contains("ERROR"),
+        "{program} failed on\n{code}\nstdout:\n{stdout}\nstderr:\n{stderr}"
     );
     stdout
 }
