@@ -1,7 +1,9 @@
-//! Field files read back: fields.h5 by hdf5_metno (and h5dump, h5py when present),
-//! fields.vti by a small parser here (and ParaView's pvpython when present), the profile
-//! CSV, the refusal of non-finite values, and `espm-post compare`. A missing h5dump, h5py or
-//! pvpython skips its test with a message, and fails it when `CI` is set.
+//! Field files read back: fields.h5 by hdf5_metno (and h5dump, h5py when present) with its
+//! coordinates, units and mask descriptions; fields.vti, its vectors and tensors, by a small
+//! parser here (and ParaView's pvpython when present, Glyph on V); a real run's fields.h5,
+//! fields.vti and geometry.vtp against each other; the profile CSV, the refusal of non-finite
+//! values, and `espm-post compare`. A missing h5dump, h5py or pvpython skips its test with a
+//! message, and fails it when `CI` is set.
 
 mod util;
 
