@@ -83,7 +83,6 @@ pub fn field_maps(out: &Path, result: &PostResult, scene: &Scene) -> anyhow::Res
         (0..g.nx).map(|ix| k.surface.ys[ix].map(|y| (g.x(ix), y))),
     );
     let boundary = yield_boundary(kin, k, scene);
-    let bed = material(kin, &Face::new(scene.plough.angle_deg), &k.surface);
     let u = units(scene);
     let field = |v: &[f64]| masked(v, &kin.valid);
     // (file name, title, values with NaN where masked, colour-bar label, with the boundary)
@@ -140,7 +139,7 @@ pub fn field_maps(out: &Path, result: &PostResult, scene: &Scene) -> anyhow::Res
         (
             "pressure",
             "Pressure p from (5.6), the bed below the free surface (Fig. 16b)",
-            masked(&k.pressure, &bed),
+            masked(&k.pressure, &super::post::bed_mask(k)),
             format!("p, a stress ({})", u.stress),
             true,
         ),
