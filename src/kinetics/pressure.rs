@@ -198,7 +198,8 @@ pub fn solve(
 }
 
 /// p = ρg·max(Y_s − Y, 0) at valid nodes of the bed (ahead of the face, or at or below the
-/// tip's row), NaN elsewhere.
+/// tip's row), NaN elsewhere; Y_s is the free surface over the node (the furrow's in the rows
+/// Y ≤ 0 behind the tip: the grains the blade carries weigh on the blade, not on them).
 fn lithostatic(kin: &Kinematics, setup: &PressureSetup) -> Vec<f64> {
     let g = &kin.grid;
     (0..g.len())
@@ -207,7 +208,8 @@ fn lithostatic(kin: &Kinematics, setup: &PressureSetup) -> Vec<f64> {
             if !(kin.valid[k] && setup.face.material(g.x(ix), g.y(iy), g.h)) {
                 return f64::NAN;
             }
-            let depth = setup.surface.at(ix).map_or(0.0, |s| (s - g.y(iy)).max(0.0));
+            let over = setup.surface.over(g, ix, iy);
+            let depth = over.map_or(0.0, |s| (s - g.y(iy)).max(0.0));
             setup.rho * setup.gravity * depth
         })
         .collect()

@@ -66,16 +66,20 @@ impl FreeSurface {
         self.ys.get(ix).copied().flatten()
     }
 
-    /// True when node (ix, iy) lies at or below the free surface: the heap's, or, in the rows
-    /// Y ≤ 0 behind the tip, the furrow's.
+    /// The free surface over node (ix, iy): the heap's, or, in the rows Y ≤ 0 behind the
+    /// tip, the furrow's.
+    pub fn over(&self, grid: &Grid, ix: usize, iy: usize) -> Option<f64> {
+        match self.furrow.get(ix).copied().flatten() {
+            Some(f) if grid.y(iy) <= 1e-9 * grid.h => Some(f),
+            _ => self.at(ix),
+        }
+    }
+
+    /// True when node (ix, iy) lies at or below the free surface over it ([`Self::over`]).
     pub fn below(&self, grid: &Grid, ix: usize, iy: usize) -> bool {
         let y = grid.y(iy);
-        let furrow = self.furrow.get(ix).copied().flatten();
-        let s = match furrow {
-            Some(f) if y <= 1e-9 * grid.h => Some(f),
-            _ => self.at(ix),
-        };
-        s.is_some_and(|s| y <= s + 1e-9 * grid.h)
+        self.over(grid, ix, iy)
+            .is_some_and(|s| y <= s + 1e-9 * grid.h)
     }
 
     /// The height where the free surface meets the face line, scanning the columns from the
@@ -367,6 +371,29 @@ mod tests {
             count[k] = (overlap > 0.0) as u64 * 10;
         }
         (sf, count)
+    }
+
+    #[test]
+    fn behind_the_tip_the_rows_at_or_below_it_lie_under_the_furrow() {
+        let g = grid();
+        let mut s = FreeSurface::flat(&g, 6.0);
+        let behind = 2; // X = -3
+        s.furrow = vec![None; g.nx];
+        s.furrow[behind] = Some(-1.0);
+        let row = |y: f64| ((y / g.h) as i64 - g.j0) as usize;
+        assert_eq!(s.over(&g, behind, row(-2.0)), Some(-1.0));
+        assert_eq!(s.over(&g, behind, row(0.0)), Some(-1.0));
+        assert_eq!(
+            s.over(&g, behind, row(0.5)),
+            Some(6.0),
+            "above the tip: the heap's"
+        );
+        assert_eq!(
+            s.over(&g, behind + 1, row(-2.0)),
+            Some(6.0),
+            "no furrow: the heap's"
+        );
+        assert!(s.below(&g, behind, row(-2.0)) && !s.below(&g, behind, row(-0.5)));
     }
 
     #[test]
