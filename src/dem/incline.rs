@@ -36,13 +36,29 @@ pub fn incline_scene() -> Scene {
     Scene::parse(INCLINE_SCENE, "incline_scene.toml").expect("the embedded incline scene is valid")
 }
 
+/// The embedded scene cut down for checks that must be quick: x periodic over 10 large
+/// diameters, about 10 thick, soft grains (k_n = 5e4, k_t = 2/7 k_n, so that Δt = 5e-4
+/// resolves contacts), a run-up of 40 and a dumped period of 10 (a frame every 0.05).
+pub fn small_incline_scene() -> Scene {
+    let mut s = incline_scene();
+    s.dt = 5.0e-4;
+    s.grains.kn = 5.0e4;
+    s.grains.kt = 5.0e4 * 2.0 / 7.0;
+    s.dem.bed_length = 10.0;
+    s.dem.bed_height = 10.0;
+    s.dem.settle_time = 40.0;
+    s.dem.sample_time = 10.0;
+    s.dem.dump_every = 100;
+    s
+}
+
 /// Largest relative kinetic-energy drift over one window of a steady flow.
 pub const STEADY_DRIFT: f64 = 0.03;
 /// Time between kinetic-energy probes.
 const PROBE_TIME: f64 = 0.1;
 
 /// How steady the flow was when dumping began.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Steadiness {
     /// Run-up time before dumping.
     pub run_up: f64,
@@ -128,11 +144,13 @@ impl EnergyLog {
     }
 }
 
-/// Runs the inclined-plane flow into `dumpdir`.
+/// Runs the inclined-plane flow into `dumpdir`, calling `each` with the system at every dumped
+/// frame (e.g. to gather the DEM's own stresses, `inclined::layers`).
 pub fn run_incline(
     scene: &Scene,
     dumpdir: &Path,
     opts: &RunOptions,
+    each: impl FnMut(&System),
 ) -> Result<InclineReport, DemError> {
     check(scene)?;
     let mut warnings = check_scene(scene);
@@ -171,7 +189,7 @@ pub fn run_incline(
     write_atomic(&dumpdir.join("scene.toml"), scene.to_toml().as_bytes())?;
     let t1 = Instant::now();
     let steps = (scene.dem.sample_time / scene.dt).round() as u64;
-    let frames = sample(scene, &mut sys, steps, dumpdir, opts)?;
+    let frames = sample(scene, &mut sys, steps, dumpdir, opts, each)?;
     Ok(InclineReport {
         grains: grains.len(),
         base_discs: base.len(),
@@ -229,17 +247,22 @@ fn run_up(
 }
 
 /// Dumps `steps` steps of the flow, a frame every `dem.dump_every` steps (and at the start),
-/// steps counted from the start of the sample. Returns the number of frames.
+/// steps counted from the start of the sample, `each` called at every frame. Returns the
+/// number of frames.
 fn sample(
     scene: &Scene,
     sys: &mut System,
     steps: u64,
     dumpdir: &Path,
     opts: &RunOptions,
+    mut each: impl FnMut(&System),
 ) -> Result<usize, DemError> {
     let bar = super::run::bar(opts, steps, "sampling");
     let origin = sys.step_count();
-    super::run::run_dumping(scene, sys, steps, origin, dumpdir, &bar, |_, _| Ok(()))
+    super::run::run_dumping(scene, sys, steps, origin, dumpdir, &bar, |sys, _| {
+        each(sys);
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -276,7 +299,7 @@ mod tests {
     fn a_plough_scene_is_not_an_incline() {
         let scene = Scene::parse("[dem]\nperiodic = true\n", "x").unwrap();
         let dir = tempfile::tempdir().unwrap();
-        match run_incline(&scene, dir.path(), &RunOptions::default()) {
+        match run_incline(&scene, dir.path(), &RunOptions::default(), |_| {}) {
             Err(DemError::Setting { key, .. }) => assert_eq!(key, "dem.incline_deg"),
             other => panic!("{other:?}"),
         }

@@ -36,7 +36,7 @@ pub mod system;
 pub mod team;
 
 pub use demo::demo_scene;
-pub use incline::{InclineReport, incline_scene, run_incline};
+pub use incline::{InclineReport, incline_scene, run_incline, small_incline_scene};
 pub use run::{RunOptions, RunReport, StageStats, simulate};
 pub use system::{Body, Config, PairContact, SleepRule, System, Wall};
 

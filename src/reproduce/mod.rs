@@ -14,6 +14,7 @@
 //! here add the paper's comparison.
 
 pub mod forces;
+pub mod inclined;
 pub mod maps;
 pub mod readme;
 pub mod runs;
@@ -208,6 +209,14 @@ pub const FIGURES: &[Figure] = &[
         run: forces::run_psi,
         pending: "φ = ψ improves the match with the DEM at low speed",
         needs: "the runs of Fig. 17",
+    },
+    Figure {
+        id: "B",
+        title: "App. B: steady flow down an inclined plane, ESPM against the DEM's stresses",
+        dir: "appB",
+        run: inclined::run,
+        pending: "φ_b ≈ 0.76; ESPM's P and τ agree with the direct DEM's (Fig. 25)",
+        needs: "inclined-plane runs at θ = 20°, 22°, 24° and a calibration of their grains",
     },
 ];
 

@@ -64,10 +64,6 @@ pub fn render(out: &Path, quick: bool, cost: Cost) -> String {
             )),
         }
     }
-    table.push_str(
-        "| B | φ_b ≈ 0.76 on the inclined plane; τ/P against the DEM's own stresses (App. B) | — | \
-         — | elsewhere: see calibrate (`espm-post calibrate`, another branch) |\n",
-    );
     format!(
         "# The paper's figures, reproduced\n\n\
          Made by `espm-post reproduce{}` from the embedded scenes (Sonar, Modi & Sharma 2019; \

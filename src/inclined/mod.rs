@@ -13,14 +13,23 @@
 //! integrated down from h with the per-cell exact scheme of docs/METHOD.md §4.8. Then P = −σ_yy =
 //! p (1 − k D̂yy) and τ = σ_xy = k p D̂xy.
 //!
-//! The rheology's friction coefficient in simple shear is τ/P = k/√2; in a steady uniform
-//! flow the momentum balance along the slope forces τ/P = tan θ, so the check sets φ from θ
-//! (k = √2 tan θ), as the ψ variant (6.1) sets φ from the plough's forces. What the check then
-//! tests is the kinematics (that D̂ is the simple shear the rheology assumes) and the pressure
-//! equation (that p comes out lithostatic).
+//! The rheology's friction coefficient in simple shear is τ/P = k/√2, with k from the
+//! material's φ (5.3), a property of the grains, not of the slope: `Incline::phi_deg` is set
+//! independently of θ (the scene's `espm.phi_deg`, by default `calibrate`'s measured value for
+//! the incline's grains). In a steady uniform flow the momentum balance along the slope forces
+//! the DEM's τ/P = tan θ, so ESPM's τ(z) agrees with the DEM's only where k/√2 ≈ tan θ; its
+//! P(z) tests the kinematics (D̂yy ≈ 0) and the pressure equation. `layers` bins the DEM's
+//! own stresses per layer (Love–Weber), `compare` sets ESPM against them, `check` runs the
+//! whole check at several θ and `output` writes it.
+
+pub mod check;
+pub mod compare;
+pub mod layers;
+pub mod output;
 
 use crate::grid::BinnedField;
 use crate::kinetics::pressure::exact_cell_step;
+use crate::kinetics::rheology::k_of_phi;
 use crate::smooth::SmoothingSpline;
 use crate::util::stats::median;
 use serde::Serialize;
@@ -74,6 +83,8 @@ pub fn profile(field: &BinnedField, length: f64) -> Profile {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Incline {
     pub theta_deg: f64,
+    /// The rheology's φ (5.3), independent of θ.
+    pub phi_deg: f64,
     pub gravity: f64,
     pub grain_density: f64,
     /// R's spar for the profiles (`None`: no smoothing).
@@ -96,7 +107,7 @@ pub struct Stresses {
     /// The profile's u (unsmoothed) and solid fraction.
     pub u: Vec<f64>,
     pub solid_fraction: Vec<f64>,
-    /// Flow thickness h, bulk solid fraction φ_b, bulk density ρ, k and the φ it implies.
+    /// Flow thickness h, bulk solid fraction φ_b, bulk density ρ, and the rheology's k and φ.
     pub h: f64,
     pub phi_b: f64,
     pub rho: f64,
@@ -131,8 +142,8 @@ fn surface_height(p: &Profile, level: f64) -> f64 {
 }
 
 /// The bulk solid fraction and the flow's top: φ_b the mean over the middle 60% of the depth,
-/// found after a first top from the median occupied solid fraction.
-fn bulk(p: &Profile) -> (f64, f64) {
+/// found after a first top from the median occupied solid fraction; returns (φ_b, h).
+pub fn bulk(p: &Profile) -> (f64, f64) {
     let first = surface_height(p, 0.5 * median(p.solid_fraction.clone()).unwrap_or(0.0));
     let mid: Vec<f64> =
         p.z.iter()
@@ -184,8 +195,7 @@ pub fn stresses(p: &Profile, inc: &Incline) -> Result<Stresses, InclineError> {
         return Err(InclineError::TooFewRows(p.z.len()));
     }
     let theta = inc.theta_deg.to_radians();
-    let k = std::f64::consts::SQRT_2 * theta.tan();
-    let sin_phi = 3.0 * k / (2.0 * 6f64.sqrt() + k);
+    let k = k_of_phi(inc.phi_deg);
     let (phi_b, h) = bulk(p);
     let rho = inc.grain_density * phi_b;
     let (_, du) = smooth(&p.z, &p.u, &p.count, inc.spar)?;
@@ -227,7 +237,7 @@ pub fn stresses(p: &Profile, inc: &Incline) -> Result<Stresses, InclineError> {
         phi_b,
         rho,
         k,
-        phi_deg: sin_phi.asin().to_degrees(),
+        phi_deg: inc.phi_deg,
     })
 }
 
@@ -365,36 +375,34 @@ mod tests {
         }
     }
 
+    /// P is lithostatic whatever φ; τ/P is the rheology's k/√2, so τ meets (B 1) only at the
+    /// φ whose k/√2 is tan θ (18.26° at 22°) and misses it by k/√2 / tan θ − 1 elsewhere.
     #[test]
-    fn a_bagnold_profile_gives_the_exact_stresses() {
-        let inc = Incline {
-            theta_deg: 22.0,
-            gravity: 1.0,
-            grain_density: 1.0,
-            spar: Some(0.3),
-        };
-        let s = stresses(&bagnold(30.0, 0.5), &inc).unwrap();
-        assert!(
-            (s.phi_b - 0.76).abs() < 1e-12 && (s.h - 30.0).abs() < 1e-9,
-            "{} {}",
-            s.phi_b,
-            s.h
-        );
-        for i in 0..s.z.len() {
-            if s.z[i] > 3.0 && s.z[i] < 27.0 {
-                assert!(
-                    (s.normal[i] / s.normal_exact[i] - 1.0).abs() < 1e-3,
-                    "z {}",
-                    s.z[i]
-                );
-                assert!(
-                    (s.shear[i] / s.shear_exact[i] - 1.0).abs() < 1e-3,
-                    "z {}",
-                    s.z[i]
-                );
+    fn a_bagnold_profile_gives_lithostatic_p_and_the_rheology_s_ratio() {
+        for (phi, tau_off) in [(18.2612, 0.0), (25.0, 0.4059)] {
+            let inc = Incline {
+                theta_deg: 22.0,
+                phi_deg: phi,
+                gravity: 1.0,
+                grain_density: 1.0,
+                spar: Some(0.3),
+            };
+            let s = stresses(&bagnold(30.0, 0.5), &inc).unwrap();
+            assert!(
+                (s.phi_b - 0.76).abs() < 1e-12 && (s.h - 30.0).abs() < 1e-9,
+                "{} {}",
+                s.phi_b,
+                s.h
+            );
+            for i in (0..s.z.len()).filter(|&i| s.z[i] > 3.0 && s.z[i] < 27.0) {
+                let (p, t) = (s.normal[i], s.shear[i]);
+                assert!((p / s.normal_exact[i] - 1.0).abs() < 1e-3, "z {}", s.z[i]);
+                assert!((t / p - s.k / std::f64::consts::SQRT_2).abs() < 1e-3 * t / p);
+                let off = t / s.shear_exact[i] - 1.0;
+                assert!((off - tau_off).abs() < 2e-3, "z {}: {off}", s.z[i]);
             }
+            assert_eq!(s.phi_deg, phi);
         }
-        assert!((s.phi_deg - 18.25).abs() < 0.05, "{}", s.phi_deg);
     }
 
     #[test]
@@ -403,6 +411,7 @@ mod tests {
         p.u = vec![1.0; p.z.len()];
         let inc = Incline {
             theta_deg: 22.0,
+            phi_deg: 25.0,
             gravity: 1.0,
             grain_density: 1.0,
             spar: None,
