@@ -23,7 +23,7 @@ fn espm_against_the_dem_s_stresses_on_a_steady_inclined_flow() {
     assert!(r.steadiness.steady, "{:?}", r.steadiness);
     assert!(r.steadiness.kinetic > 0.1, "{:?}", r.steadiness);
     assert_eq!(r.frames, 201);
-    assert_eq!(r.dem.frames, 201);
+    assert_eq!(r.dem.probes, 2001);
 
     // the dumps are periodic in x and wrapped into [0, l)
     let dumps = dir.path().join("dumps");

@@ -54,6 +54,10 @@ pub fn small_incline_scene() -> Scene {
 
 /// Largest relative kinetic-energy drift over one window of a steady flow.
 pub const STEADY_DRIFT: f64 = 0.03;
+/// Calls of `run_incline`'s observer per dump interval: the DEM's instantaneous stresses
+/// fluctuate on the collision time, far shorter than a dump interval, so that their time
+/// average needs more samples than the frames.
+pub const PROBES_PER_FRAME: u64 = 10;
 /// Time between kinetic-energy probes.
 const PROBE_TIME: f64 = 0.1;
 
@@ -144,8 +148,9 @@ impl EnergyLog {
     }
 }
 
-/// Runs the inclined-plane flow into `dumpdir`, calling `each` with the system at every dumped
-/// frame (e.g. to gather the DEM's own stresses, `inclined::layers`).
+/// Runs the inclined-plane flow into `dumpdir`, calling `each` with the system
+/// [`PROBES_PER_FRAME`] times per dump interval of the dumped period (e.g. to gather the DEM's
+/// own stresses, `inclined::layers`).
 pub fn run_incline(
     scene: &Scene,
     dumpdir: &Path,
@@ -247,8 +252,8 @@ fn run_up(
 }
 
 /// Dumps `steps` steps of the flow, a frame every `dem.dump_every` steps (and at the start),
-/// steps counted from the start of the sample, `each` called at every frame. Returns the
-/// number of frames.
+/// steps counted from the start of the sample; `each` is called [`PROBES_PER_FRAME`] times per
+/// frame interval (at every frame and evenly between). Returns the number of frames.
 fn sample(
     scene: &Scene,
     sys: &mut System,
@@ -259,10 +264,30 @@ fn sample(
 ) -> Result<usize, DemError> {
     let bar = super::run::bar(opts, steps, "sampling");
     let origin = sys.step_count();
-    super::run::run_dumping(scene, sys, steps, origin, dumpdir, &bar, |sys, _| {
-        each(sys);
-        Ok(())
-    })
+    let every = scene.dem.dump_every;
+    let stride = (every / PROBES_PER_FRAME).max(1);
+    let mut frames = 0;
+    loop {
+        let n = sys.step_count() - origin;
+        if n.is_multiple_of(every) {
+            let frame = super::output::frame(sys, n, scene.dem.bed_length);
+            super::output::write_dump(dumpdir, &frame)?;
+            frames += 1;
+            bar.set_position(n);
+        }
+        if n.is_multiple_of(stride) {
+            each(sys);
+        }
+        if n >= steps {
+            break;
+        }
+        let next = ((n / stride + 1) * stride)
+            .min((n / every + 1) * every)
+            .min(steps);
+        sys.run(next - n)?;
+    }
+    bar.finish_and_clear();
+    Ok(frames)
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! The DEM's own stresses on the inclined plane, per layer in z, time-averaged over the dumped
 //! steady period: the check's reference for ESPM's P(z) and τ(z) (paper Appendix B, Fig. 25).
 //!
-//! Input: the [`System`] at each dumped frame (x periodic over l, z normal to the base).
+//! Input: the [`System`] at each probe of the dumped period (`dem::incline::PROBES_PER_FRAME`
+//! per dump interval; x periodic over l, z normal to the base).
 //! Layer j is the slab z_j ± Δz/2 with z_j = j Δz, the rows of the ESPM grid of spacing Δz
 //! (grid nodes at multiples of h), so that both are compared row by row.
 //!
@@ -13,10 +14,12 @@
 //! - **Kinetic part**: −(1/(l Δz)) Σ m v′ ⊗ v′ over the grains whose centre is in the layer,
 //!   v′ = v − ū_j with ū_j the layer's mass-weighted mean velocity over the whole period (so
 //!   that the layer's drift is not counted). It is included in P and τ, and reported apart.
-//! - **Density**: the layer's grain mass (by centre) over l Δz, time-averaged; its integral
-//!   from the top gives the weight the layer carries, W(z) = g ∫_z ρ dz′, so that in steady
-//!   uniform flow P = W cos θ and τ = W sin θ, the DEM's own momentum balance (a check of the
-//!   binning and of the steadiness).
+//! - **Weight**: W_j, the mass per length l of the grains whose centre lies above a plane,
+//!   times g, averaged over the layer's planes (a grain inside the layer counts for the
+//!   fraction of the layer below its centre), time-averaged. In steady uniform flow each plane
+//!   carries the weight above it, so P = W cos θ and τ = W sin θ: the DEM's own momentum
+//!   balance, a check of the binning and of the steadiness. Also the density ρ_j (grain mass by
+//!   centre over l Δz).
 //!
 //! Steadiness: the stresses are also kept for the first and the second half of the period.
 
@@ -32,6 +35,8 @@ struct FrameSums {
     momentum: Vec<[f64; 2]>,
     /// Σ m v_x², Σ m v_x v_z, Σ m v_z².
     second: Vec<[f64; 3]>,
+    /// Σ m × the fraction of the layer below the centre, over the layer's grains.
+    partial: Vec<f64>,
 }
 
 /// The layered stresses gathered frame by frame (see the module documentation).
@@ -48,18 +53,19 @@ pub struct DemLayers {
     /// Layer centres z_j = j Δz, from the lowest to the highest layer holding mass.
     pub z: Vec<f64>,
     pub dz: f64,
-    pub frames: usize,
+    /// Probes averaged over.
+    pub probes: usize,
     /// P = −σ_zz and τ = σ_xz, contact plus kinetic parts.
     pub normal: Vec<f64>,
     pub shear: Vec<f64>,
     /// The kinetic part's share of P and of τ.
     pub normal_kinetic: Vec<f64>,
     pub shear_kinetic: Vec<f64>,
-    /// P and τ over the first and the second half of the frames.
+    /// P and τ over the first and the second half of the probes.
     pub normal_halves: [Vec<f64>; 2],
     pub shear_halves: [Vec<f64>; 2],
-    /// Bulk density ρ(z) (grain mass by centre over l Δz) and the weight per area above the
-    /// layer's centre, W(z) = g ∫_z ρ dz′.
+    /// Bulk density ρ(z) (grain mass by centre over l Δz) and the weight per length carried
+    /// by the layer's planes, W (see the module documentation).
     pub density: Vec<f64>,
     pub weight: Vec<f64>,
 }
@@ -74,7 +80,7 @@ impl LayerAccumulator {
         }
     }
 
-    /// Frames added so far.
+    /// Probes added so far.
     pub fn len(&self) -> usize {
         self.frames.len()
     }
@@ -115,6 +121,7 @@ impl LayerAccumulator {
             mass: vec![],
             momentum: vec![],
             second: vec![],
+            partial: vec![],
         };
         for i in (0..sys.len()).filter(|&i| !sys.driven(i)) {
             let Ok(j) = usize::try_from(self.layer(sys.pos(i)[1])) else {
@@ -124,9 +131,11 @@ impl LayerAccumulator {
                 sums.mass.resize(j + 1, 0.0);
                 sums.momentum.resize(j + 1, [0.0; 2]);
                 sums.second.resize(j + 1, [0.0; 3]);
+                sums.partial.resize(j + 1, 0.0);
             }
-            let (m, v) = (sys.mass(i), sys.vel(i));
+            let (m, v, z) = (sys.mass(i), sys.vel(i), sys.pos(i)[1]);
             sums.mass[j] += m;
+            sums.partial[j] += m * (z / self.dz - j as f64 + 0.5);
             sums.momentum[j][0] += m * v[0];
             sums.momentum[j][1] += m * v[1];
             sums.second[j][0] += m * v[0] * v[0];
@@ -152,7 +161,7 @@ impl LayerAccumulator {
             .collect()
     }
 
-    /// The time averages over all frames (see [`DemLayers`]); `gravity` g for the weight.
+    /// The time averages over all probes (see [`DemLayers`]); `gravity` g for the weight.
     pub fn finish(&self, gravity: f64) -> DemLayers {
         let n = self.frames.len();
         let all = self.mean(0..n);
@@ -163,8 +172,8 @@ impl LayerAccumulator {
         let mut weight = vec![0.0; layers];
         let mut above = 0.0;
         for j in (0..layers).rev() {
-            weight[j] = gravity * (above + 0.5 * density[j] * self.dz);
-            above += density[j] * self.dz;
+            weight[j] = gravity * (above + all.partial[j]) / self.period;
+            above += all.mass[j];
         }
         let total = |m: &FrameSums| -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
             let (mut p, mut t, mut pk, mut tk) = (vec![], vec![], vec![], vec![]);
@@ -183,7 +192,7 @@ impl LayerAccumulator {
         DemLayers {
             z: (0..layers).map(|j| j as f64 * self.dz).collect(),
             dz: self.dz,
-            frames: n,
+            probes: n,
             normal,
             shear,
             normal_kinetic,
@@ -195,7 +204,7 @@ impl LayerAccumulator {
         }
     }
 
-    /// The mean of the frames in `range`, layer by layer (mass and momenta summed then
+    /// The mean of the probes in `range`, layer by layer (mass and momenta summed then
     /// divided, so that the kinetic part uses the range's mean velocity).
     fn mean(&self, range: std::ops::Range<usize>) -> FrameSums {
         let layers = self
@@ -210,6 +219,7 @@ impl LayerAccumulator {
             mass: vec![0.0; layers],
             momentum: vec![[0.0; 2]; layers],
             second: vec![[0.0; 3]; layers],
+            partial: vec![0.0; layers],
         };
         for f in &self.frames[range] {
             for (j, c) in f.contact.iter().enumerate() {
@@ -217,6 +227,7 @@ impl LayerAccumulator {
             }
             for j in 0..f.mass.len() {
                 m.mass[j] += f.mass[j];
+                m.partial[j] += f.partial[j];
                 for a in 0..2 {
                     m.momentum[j][a] += f.momentum[j][a];
                 }
@@ -228,6 +239,7 @@ impl LayerAccumulator {
         for j in 0..layers {
             m.contact[j] = plus(Stress2::default(), m.contact[j], 1.0 / n);
             m.mass[j] /= n;
+            m.partial[j] /= n;
             m.momentum[j] = m.momentum[j].map(|v| v / n);
             m.second[j] = m.second[j].map(|v| v / n);
         }
