@@ -314,7 +314,11 @@ mod tests {
     fn the_incline_scene_round_trips_and_fits_its_time_step() {
         let s = incline_scene();
         assert!(s.dem.periodic && s.dem.incline_deg == 22.0 && s.dem.base_roughness == 1.0);
-        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+        // φ is "measured" (NaN in memory, so the scenes are compared as text)
+        assert!(s.espm.phi_measured());
+        let back = Scene::parse(&s.to_toml(), "round trip").unwrap();
+        assert!(back.espm.phi_measured());
+        assert_eq!(s.to_toml(), back.to_toml());
         assert!(check_scene(&s).is_empty(), "{:?}", check_scene(&s));
         // the dump interval: the fastest grains (u ≈ 10) move less than the small diameter
         assert!(10.0 * s.dt * (s.dem.dump_every as f64) < 0.7);
