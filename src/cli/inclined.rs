@@ -29,7 +29,8 @@ pub struct Args {
     /// [default: the scene's espm.phi_deg; the embedded scene's is `measured`].
     #[arg(long, value_name = "DEGREES|measured", value_parser = super::values::phi)]
     pub phi: Option<f64>,
-    /// With φ `measured`: the quick calibration (a cell 8 × 8, γ to 1.2) instead of the
+    /// With φ `measured`: the quick calibration (a cell 8 × 8, γ to 1.2, no angle of repose)
+    /// instead of the
     /// standard one.
     #[arg(long)]
     pub quick_calibration: bool,

@@ -38,13 +38,18 @@ pub struct ThetaRun {
 }
 
 /// Sets `scene.espm.phi_deg` from `calibrate` when it is `"measured"` (the `quick`
-/// calibration or the standard one, seeded by `dem.seed`); returns where φ came from.
+/// calibration without its angle of repose, or the standard one, seeded by `dem.seed`);
+/// returns where φ came from.
 pub fn resolve_phi(scene: &mut Scene, quick: bool) -> anyhow::Result<String> {
     if !scene.espm.phi_measured() {
         return Ok(format!("espm.phi_deg = {}", scene.espm.phi_deg));
     }
     let settings = if quick {
-        CalibrateSettings::quick(scene.dem.seed)
+        // φ is the critical state's: the quick set skips the angle of repose
+        CalibrateSettings {
+            repose: None,
+            ..CalibrateSettings::quick(scene.dem.seed)
+        }
     } else {
         CalibrateSettings::standard(scene.dem.seed)
     };
