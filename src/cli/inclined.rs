@@ -30,8 +30,7 @@ pub struct Args {
     #[arg(long, value_name = "DEGREES|measured", value_parser = super::values::phi)]
     pub phi: Option<f64>,
     /// With φ `measured`: the quick calibration (a cell 8 × 8, γ to 1.2, no angle of repose)
-    /// instead of the
-    /// standard one.
+    /// instead of the standard one.
     #[arg(long)]
     pub quick_calibration: bool,
     /// Worker threads (0 = all cores); results do not depend on it.
