@@ -147,7 +147,7 @@ fn stress_row(runs: &[ThetaRun], how: &str) -> Row {
             join(&[
                 format!(
                     "ESPM's τ/P is k/√2 = {} at every θ (φ fixed by the grains' critical state \
-                     at I = 0.01), while the steady flow's own momentum balance makes the DEM's \
+                     in calibrate's slow shear, I = 0.01; --quick 0.02), while the steady flow's own momentum balance makes the DEM's \
                      τ/P = tan θ ({}): the rate-independent rheology (5.1–5.3) cannot follow the \
                      grains' rate dependence",
                     num(ratio),
