@@ -273,3 +273,22 @@ fn kinetic(m: &FrameSums, j: usize, area: f64) -> Stress2 {
         yy: -(szz - pz * pz / mass) / area,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A branch from z = 0.1 to 1.1 over layers of 0.5 (edges at ±0.25, 0.75, 1.25): 0.15 of
+    /// it in layer 0, 0.5 in layer 1, 0.35 in layer 2; a branch parallel to the base goes
+    /// whole to its layer.
+    #[test]
+    fn a_branch_is_shared_by_its_length_in_each_layer() {
+        let acc = LayerAccumulator::new(10.0, 0.5);
+        let s = acc.shares(1.1, 0.1);
+        assert_eq!(s.iter().map(|x| x.0).collect::<Vec<_>>(), [0, 1, 2]);
+        for (got, want) in s.iter().map(|x| x.1).zip([0.15, 0.5, 0.35]) {
+            assert!((got - want).abs() < 1e-12, "{s:?}");
+        }
+        assert_eq!(acc.shares(0.6, 0.6), [(1, 1.0)]);
+    }
+}
