@@ -73,8 +73,8 @@ pub enum Command {
     /// Prints an embedded scene (`demo`, `paper`) as TOML, ready to edit, or drafts one from
     /// a dump directory and its log (`--from DUMPDIR [LOG]`).
     Scene(scene::Args),
-    /// The inclined-plane check (Appendix B): a steady built-in DEM flow, ESPM's P and τ
-    /// against (B 1).
+    /// The inclined-plane check (Appendix B): steady built-in DEM flows at several θ, ESPM's P
+    /// and τ (φ from calibrate) against the DEM's own stresses.
     Inclined(inclined::Args),
     /// A shell's completion script for espm-post (bash, zsh, fish, elvish, powershell).
     Completions(completions::Args),

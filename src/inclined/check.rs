@@ -79,6 +79,10 @@ pub fn run_theta(
         !scene.espm.phi_measured(),
         "espm.phi_deg is \"measured\": resolve it first (inclined::check::resolve_phi)"
     );
+    anyhow::ensure!(
+        theta_deg > 0.0 && theta_deg < 90.0,
+        "θ = {theta_deg}° is not an incline: give 0 < θ < 90"
+    );
     let mut scene = scene.clone();
     scene.dem.incline_deg = theta_deg;
     let dumps = dir.join("dumps");
