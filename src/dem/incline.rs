@@ -36,13 +36,33 @@ pub fn incline_scene() -> Scene {
     Scene::parse(INCLINE_SCENE, "incline_scene.toml").expect("the embedded incline scene is valid")
 }
 
+/// The embedded scene cut down for checks that must be quick: x periodic over 10 large
+/// diameters, about 10 thick, soft grains (k_n = 5e4, k_t = 2/7 k_n, so that Δt = 5e-4
+/// resolves contacts), a run-up of 40 and a dumped period of 10 (a frame every 0.05).
+pub fn small_incline_scene() -> Scene {
+    let mut s = incline_scene();
+    s.dt = 5.0e-4;
+    s.grains.kn = 5.0e4;
+    s.grains.kt = 5.0e4 * 2.0 / 7.0;
+    s.dem.bed_length = 10.0;
+    s.dem.bed_height = 10.0;
+    s.dem.settle_time = 40.0;
+    s.dem.sample_time = 10.0;
+    s.dem.dump_every = 100;
+    s
+}
+
 /// Largest relative kinetic-energy drift over one window of a steady flow.
 pub const STEADY_DRIFT: f64 = 0.03;
+/// Calls of `run_incline`'s observer per dump interval: the DEM's instantaneous stresses
+/// fluctuate on the collision time, far shorter than a dump interval, so that their time
+/// average needs more samples than the frames.
+pub const PROBES_PER_FRAME: u64 = 10;
 /// Time between kinetic-energy probes.
 const PROBE_TIME: f64 = 0.1;
 
 /// How steady the flow was when dumping began.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Steadiness {
     /// Run-up time before dumping.
     pub run_up: f64,
@@ -128,11 +148,14 @@ impl EnergyLog {
     }
 }
 
-/// Runs the inclined-plane flow into `dumpdir`.
+/// Runs the inclined-plane flow into `dumpdir`, calling `each` with the system
+/// [`PROBES_PER_FRAME`] times per dump interval of the dumped period (e.g. to gather the DEM's
+/// own stresses, `inclined::layers`).
 pub fn run_incline(
     scene: &Scene,
     dumpdir: &Path,
     opts: &RunOptions,
+    each: impl FnMut(&System),
 ) -> Result<InclineReport, DemError> {
     check(scene)?;
     let mut warnings = check_scene(scene);
@@ -171,7 +194,7 @@ pub fn run_incline(
     write_atomic(&dumpdir.join("scene.toml"), scene.to_toml().as_bytes())?;
     let t1 = Instant::now();
     let steps = (scene.dem.sample_time / scene.dt).round() as u64;
-    let frames = sample(scene, &mut sys, steps, dumpdir, opts)?;
+    let frames = sample(scene, &mut sys, steps, dumpdir, opts, each)?;
     Ok(InclineReport {
         grains: grains.len(),
         base_discs: base.len(),
@@ -229,17 +252,42 @@ fn run_up(
 }
 
 /// Dumps `steps` steps of the flow, a frame every `dem.dump_every` steps (and at the start),
-/// steps counted from the start of the sample. Returns the number of frames.
+/// steps counted from the start of the sample; `each` is called [`PROBES_PER_FRAME`] times per
+/// frame interval (at every frame and evenly between). Returns the number of frames.
 fn sample(
     scene: &Scene,
     sys: &mut System,
     steps: u64,
     dumpdir: &Path,
     opts: &RunOptions,
+    mut each: impl FnMut(&System),
 ) -> Result<usize, DemError> {
     let bar = super::run::bar(opts, steps, "sampling");
     let origin = sys.step_count();
-    super::run::run_dumping(scene, sys, steps, origin, dumpdir, &bar, |_, _| Ok(()))
+    let every = scene.dem.dump_every;
+    let stride = (every / PROBES_PER_FRAME).max(1);
+    let mut frames = 0;
+    loop {
+        let n = sys.step_count() - origin;
+        if n.is_multiple_of(every) {
+            let frame = super::output::frame(sys, n, scene.dem.bed_length);
+            super::output::write_dump(dumpdir, &frame)?;
+            frames += 1;
+            bar.set_position(n);
+        }
+        if n.is_multiple_of(stride) {
+            each(sys);
+        }
+        if n >= steps {
+            break;
+        }
+        let next = ((n / stride + 1) * stride)
+            .min((n / every + 1) * every)
+            .min(steps);
+        sys.run(next - n)?;
+    }
+    bar.finish_and_clear();
+    Ok(frames)
 }
 
 #[cfg(test)]
@@ -266,7 +314,11 @@ mod tests {
     fn the_incline_scene_round_trips_and_fits_its_time_step() {
         let s = incline_scene();
         assert!(s.dem.periodic && s.dem.incline_deg == 22.0 && s.dem.base_roughness == 1.0);
-        assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
+        // φ is "measured" (NaN in memory, so the scenes are compared as text)
+        assert!(s.espm.phi_measured());
+        let back = Scene::parse(&s.to_toml(), "round trip").unwrap();
+        assert!(back.espm.phi_measured());
+        assert_eq!(s.to_toml(), back.to_toml());
         assert!(check_scene(&s).is_empty(), "{:?}", check_scene(&s));
         // the dump interval: the fastest grains (u ≈ 10) move less than the small diameter
         assert!(10.0 * s.dt * (s.dem.dump_every as f64) < 0.7);
@@ -276,7 +328,7 @@ mod tests {
     fn a_plough_scene_is_not_an_incline() {
         let scene = Scene::parse("[dem]\nperiodic = true\n", "x").unwrap();
         let dir = tempfile::tempdir().unwrap();
-        match run_incline(&scene, dir.path(), &RunOptions::default()) {
+        match run_incline(&scene, dir.path(), &RunOptions::default(), |_| {}) {
             Err(DemError::Setting { key, .. }) => assert_eq!(key, "dem.incline_deg"),
             other => panic!("{other:?}"),
         }
