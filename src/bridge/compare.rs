@@ -122,16 +122,6 @@ mod tests {
         }
     }
 
-    /// A field given by its node's position, f(X, Y), on a grid.
-    fn sample(g: &Grid, f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
-        (0..g.len())
-            .map(|k| {
-                let (ix, iy) = g.coords(k);
-                f(g.x(ix), g.y(iy))
-            })
-            .collect()
-    }
-
     #[test]
     fn common_nodes_are_matched_by_their_indices_from_the_tip() {
         let a = grid(-2, 0, 5, 3); // i −2..2, j 0..2
@@ -155,7 +145,7 @@ mod tests {
     fn one_field_on_two_grids_has_no_difference() {
         let (a, b) = (grid(-4, -2, 12, 9), grid(-1, 0, 15, 5));
         let f = |x: f64, y: f64| 1.0 + x * y - 0.3 * x;
-        let d = field_e_rel("f", (&a, &sample(&a, f)), (&b, &sample(&b, f))).unwrap();
+        let d = field_e_rel("f", (&a, &a.at_nodes(f)), (&b, &b.at_nodes(f))).unwrap();
         // Common: i from −1 to 7, j from 0 to 4.
         assert_eq!(d.nodes, 9 * 5);
         assert_eq!(d.e_rel, Some(0.0));

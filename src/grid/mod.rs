@@ -124,6 +124,16 @@ impl Grid {
         (k % self.nx, k / self.nx)
     }
 
+    /// f(X, Y) at every node, row-major: a field given by its nodes' positions.
+    pub fn at_nodes(&self, f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
+        (0..self.len())
+            .map(|k| {
+                let (ix, iy) = self.coords(k);
+                f(self.x(ix), self.y(iy))
+            })
+            .collect()
+    }
+
     /// The node whose cell holds the point (X, Y), if it is on this grid.
     pub fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
         let i = node_index(x, self.h) - self.i0;

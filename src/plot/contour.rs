@@ -82,20 +82,11 @@ mod tests {
         }
     }
 
-    fn field(g: &Grid, f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
-        (0..g.len())
-            .map(|k| {
-                let (ix, iy) = g.coords(k);
-                f(g.x(ix), g.y(iy))
-            })
-            .collect()
-    }
-
     #[test]
     fn a_linear_field_gives_its_level_line_exactly() {
         let g = grid(0.5, 12);
         let f = |x: f64, y: f64| 0.7 * x - 0.3 * y;
-        let segs = contour(&g, &field(&g, f), 0.4);
+        let segs = contour(&g, &g.at_nodes(f), 0.4);
         assert!(segs.len() >= 10, "{}", segs.len());
         for p in segs.iter().flatten() {
             assert!((f(p.0, p.1) - 0.4).abs() < 1e-12, "{p:?}");
@@ -108,7 +99,7 @@ mod tests {
         let (h, r) = (0.25, 2.0);
         let g = grid(h, 24);
         let f = |x: f64, y: f64| (x - 0.3).hypot(y + 0.2);
-        let segs = contour(&g, &field(&g, f), r);
+        let segs = contour(&g, &g.at_nodes(f), r);
         // linear interpolation over an edge of length h of a function whose second derivative
         // along it is at most 1/(r − h) errs by h²/(8(r − h)) < h²/(4r); a chord (at most √2 h
         // long) bows in from the circle by (√2 h)²/(8r) = h²/(4r) more
@@ -142,7 +133,7 @@ mod tests {
     #[test]
     fn no_segment_crosses_a_masked_cell() {
         let g = grid(0.5, 8);
-        let mut v = field(&g, |x, _| x);
+        let mut v = g.at_nodes(|x, _| x);
         // mask the column at x = 0: the line x = 0.1 would pass through its cells
         for iy in 0..g.ny {
             v[g.index(4, iy)] = f64::NAN;
