@@ -22,3 +22,4 @@ pub mod scene;
 pub mod smooth;
 pub mod studies;
 pub mod util;
+pub mod validation;

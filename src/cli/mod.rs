@@ -24,6 +24,7 @@ pub mod study_common;
 pub mod study_knob;
 pub mod sweep;
 pub mod tradeoff;
+pub mod validate;
 pub mod values;
 
 /// Forces on a plough moving through a granular bed, by the extended strain path method.
@@ -82,6 +83,9 @@ pub enum Command {
     Man(man::Args),
     /// The paper's figures from the embedded scenes: plots, CSVs and DIR/README.md's table.
     Reproduce(reproduce::Args),
+    /// The validation table: ESPM by every method, McKyes and RFT against the direct DEM at
+    /// the paper's speeds and materials (README.md, CSV, plots).
+    Validate(validate::Args),
 }
 
 /// A pool of `threads` worker threads (0: one per core) for a command's parallel work.
@@ -117,5 +121,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Man(a)) => man::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Reproduce(a)) => reproduce::run(a),
+        Some(Command::Validate(a)) => validate::run(a),
     }
 }
