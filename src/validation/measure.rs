@@ -107,11 +107,13 @@ impl Line {
         }
     }
 
-    /// The line with force `f` (lab axes) and its δ on `face`.
+    /// The line with force `f` (lab axes) and its δ on `face` (none for a zero force: a side of
+    /// the blade no grain touched).
     fn with_force(mut self, face: &Face, f: [f64; 2]) -> Line {
         self.fx = Some(f[0]);
         self.fy = Some(f[1]);
-        self.delta_deg = Some(ForceComponents::from_vector(face, f).delta_deg());
+        let delta = ForceComponents::from_vector(face, f).delta_deg();
+        self.delta_deg = delta.is_finite().then_some(delta);
         self
     }
 }

@@ -1,6 +1,8 @@
 //! The validation plots: per engine and μ, F_x and F_y against v_c with every predictor (the
 //! first seed; the DEM total with its standard error), and ESPM (φ measured, every method)
-//! against the DEM total with the 1:1 line. PNG only (the SVG copies are removed).
+//! against the DEM total with the 1:1 line. A line reaching past ten times the DEM total's
+//! largest |F| is left off the plot against v_c and named in its title (it is in the CSV).
+//! PNG only (the SVG copies are removed).
 
 use super::measure::{Kind, Line, phi_word};
 use super::table::Row;
@@ -43,13 +45,21 @@ pub fn write(dir: &Path, rows: &[Row]) -> anyhow::Result<Vec<PathBuf>> {
             .filter(|r| r.result.case.seed == 1)
             .collect();
         for (c, name) in [(0, "F_x"), (1, "F_y")] {
-            let stem = dir.join(format!("{}_vc_{engine}_mu{}", ["fx", "fy"][c], short(mu)));
+            // no dot in the stem: the plot's extension replaces what follows one
+            let mu_name = short(mu).replace('.', "p");
+            let stem = dir.join(format!("{}_vc_{engine}_mu{mu_name}", ["fx", "fy"][c]));
+            let (series, off) = on_scale(against_speed(&first, c));
+            let off = if off.is_empty() {
+                String::new()
+            } else {
+                format!("; off scale, in the CSV: {}", off.join(", "))
+            };
             let labels = Labels {
-                title: format!("{name} against v_c ({engine}, μ = {})", short(mu)),
+                title: format!("{name} against v_c ({engine}, μ = {}{off})", short(mu)),
                 x: "ploughing speed v_c (LJ units)".into(),
                 y: format!("{name} per unit width (LJ units)"),
             };
-            out.push(png(&stem, &labels, &against_speed(&first, c))?);
+            out.push(png(&stem, &labels, &series)?);
         }
     }
     let labels = Labels {
@@ -59,6 +69,22 @@ pub fn write(dir: &Path, rows: &[Row]) -> anyhow::Result<Vec<PathBuf>> {
     };
     out.push(png(&dir.join("espm_vs_dem"), &labels, &espm_vs_dem(rows))?);
     Ok(out)
+}
+
+/// How far beyond the DEM total's largest |F| a series may reach and stay on the plot.
+const OFF_SCALE: f64 = 10.0;
+
+/// The series within [`OFF_SCALE`] times the DEM total's largest |F|, and the names of those
+/// left out (a diverging solve would flatten every other line).
+fn on_scale(series: Vec<Series>) -> (Vec<Series>, Vec<String>) {
+    let largest = |s: &Series| s.points.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+    let Some(dem) = series.iter().find(|s| s.label == "DEM total").map(largest) else {
+        return (series, Vec::new());
+    };
+    let (keep, off): (Vec<Series>, Vec<Series>) = series
+        .into_iter()
+        .partition(|s| largest(s) <= OFF_SCALE * dem);
+    (keep, off.into_iter().map(|s| s.label).collect())
 }
 
 /// One series per predictor: component `c` against v_c, sorted by speed.

@@ -52,12 +52,20 @@ pub fn render(
         let _ = writeln!(s, "- [{p}]({p})");
     }
     let _ = writeln!(s, "\n## Commands\n");
-    let mut commands: Vec<&str> = results.iter().map(|r| r.command.as_str()).collect();
+    let mut commands: Vec<String> = results.iter().map(|r| as_installed(&r.command)).collect();
     commands.dedup();
     for c in commands {
         let _ = writeln!(s, "    nice -n 10 {c}");
     }
     s
+}
+
+/// A command line with the program named `espm-post` (not the path it was run from).
+fn as_installed(command: &str) -> String {
+    match command.split_once(' ') {
+        Some((_, args)) => format!("espm-post {args}"),
+        None => "espm-post".into(),
+    }
 }
 
 /// The targets: per method (φ measured), how many runs meet each, and the worst figure.
@@ -159,7 +167,8 @@ fn table(s: &mut String, rows: &[Row]) {
     let _ = writeln!(s, "## The table\n");
     let _ = writeln!(
         s,
-        "vs DEM: 100 (F − F_DEM) / |F_DEM| of the DEM total, and δ − δ_DEM. Knob: the \
+        "vs DEM: 100 (F − F_DEM) / F_DEM against the DEM total (positive when larger in the DEM's \
+         direction), and δ − δ_DEM. Knob: the \
          `--sensitivity` variant with the largest change of F_x or F_y. Seed s.d.: the standard \
          deviation over the seeds run (F_x, F_y). DEM s.e.: the standard error of the frame mean \
          (F_x, F_y). CPU: an ESPM line's binning and solve, a DEM line's ploughing (its settled \

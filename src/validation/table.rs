@@ -26,7 +26,8 @@ pub const DELTA_LIMIT: f64 = 5.0;
 pub struct Row<'a> {
     pub result: &'a CaseResult,
     pub line: &'a Line,
-    /// 100 (F − F_DEM) / |F_DEM| for F_x and F_y, and δ − δ_DEM (not for DEM lines).
+    /// 100 (F − F_DEM) / F_DEM for F_x and F_y (positive when larger in the DEM's direction),
+    /// and δ − δ_DEM (not for DEM lines).
     pub vs_dem: Option<[f64; 3]>,
     /// The sample standard deviation of F_x and F_y over the seeds of this run (two or more).
     pub seed_sd: Option<[f64; 2]>,
@@ -131,9 +132,10 @@ pub fn rows(results: &[CaseResult]) -> Vec<Row<'_>> {
     out
 }
 
-/// `line` against the DEM total `dem`: percent in F_x and F_y, degrees in δ.
+/// `line` against the DEM total `dem`: percent in F_x and F_y (positive when larger in the
+/// DEM's direction), degrees in δ.
 fn deviation(line: &Line, dem: &Line) -> Option<[f64; 3]> {
-    let pct = |a: f64, b: f64| 100.0 * (a - b) / b.abs();
+    let pct = |a: f64, b: f64| 100.0 * (a - b) / b;
     Some([
         pct(line.fx?, dem.fx?),
         pct(line.fy?, dem.fy?),
@@ -278,7 +280,7 @@ mod tests {
         let e = &rows[0];
         let v = e.vs_dem.unwrap();
         assert!(
-            (v[0] - 10.0).abs() < 1e-9 && (v[1] - 20.0).abs() < 1e-9 && (v[2] + 2.0).abs() < 1e-9
+            (v[0] - 10.0).abs() < 1e-9 && (v[1] + 20.0).abs() < 1e-9 && (v[2] + 2.0).abs() < 1e-9
         );
         // F_y is 20% off: the DEM target is missed
         assert_eq!(e.dem(), Some(Verdict::Missed));
