@@ -157,15 +157,25 @@ pub struct RunCost {
     pub settle_cpu: f64,
 }
 
+/// CPU seconds of a LIGGGHTS run per second of the same run on the built-in DEM, one core:
+/// 2.35 settling and 2.25 ploughing on the demo scene (benches/RESULTS.md,
+/// `dem_vs_liggghts.sh`); the larger is taken.
+pub const LIGGGHTS_PER_BUILTIN: f64 = 2.35;
+
 /// The estimated CPU seconds of `case` from the runs made (`done`, with their costs): the
 /// ploughing's cost scales with the steps, as 1/v_c at a fixed travel, from the made run of the
 /// same engine nearest in speed; a bed is added when no made run shares its μ and seed (the
-/// largest settling measured; every LIGGGHTS run settles its own). `None` when no run of the engine was made.
+/// largest settling measured; every LIGGGHTS run settles its own). A LIGGGHTS run without a
+/// LIGGGHTS run made is estimated from the built-in runs times [`LIGGGHTS_PER_BUILTIN`].
+/// `None` when no run of either was made.
 pub fn estimate_cpu(case: &Case, done: &[(Case, RunCost)]) -> Option<f64> {
-    let same: Vec<&(Case, RunCost)> = done
-        .iter()
-        .filter(|(c, _)| c.engine == case.engine)
-        .collect();
+    let of = |engine: Engine| -> Vec<&(Case, RunCost)> {
+        done.iter().filter(|(c, _)| c.engine == engine).collect()
+    };
+    let (same, factor) = match (case.engine, of(case.engine)) {
+        (Engine::Liggghts, s) if s.is_empty() => (of(Engine::Builtin), LIGGGHTS_PER_BUILTIN),
+        (_, s) => (s, 1.0),
+    };
     let (near, cost) = same.iter().min_by(|a, b| {
         let d = |c: &Case| (c.vc.ln() - case.vc.ln()).abs();
         d(&a.0).total_cmp(&d(&b.0))
@@ -181,7 +191,7 @@ pub fn estimate_cpu(case: &Case, done: &[(Case, RunCost)]) -> Option<f64> {
     } else {
         same.iter().map(|(_, c)| c.settle_cpu).fold(0.0, f64::max)
     };
-    Some(plough + bed)
+    Some(factor * (plough + bed))
 }
 
 #[cfg(test)]
@@ -227,6 +237,10 @@ mod tests {
             engine: Engine::Liggghts,
             ..c(10.0, 0.3)
         };
-        assert_eq!(estimate_cpu(&lig, &done), None);
+        assert_eq!(
+            estimate_cpu(&lig, &done),
+            Some(LIGGGHTS_PER_BUILTIN * 400.0)
+        );
+        assert_eq!(estimate_cpu(&lig, &[]), None);
     }
 }

@@ -265,7 +265,9 @@ fn left_out(s: &mut String, plan: &[Case], results: &[CaseResult]) {
         s,
         "Runs of the plan not in the table, with the CPU seconds of their DEM run estimated \
          from the runs made (steps ∝ 1/v_c at the same travel, plus a settled bed when none of \
-         the runs made shares its μ and seed):\n"
+         the runs made shares its μ and seed; a LIGGGHTS run from the built-in's times {} \
+         when none was made, benches/RESULTS.md):\n",
+        num(super::cases::LIGGGHTS_PER_BUILTIN)
     );
     for c in missing {
         let why = failed
@@ -277,7 +279,7 @@ fn left_out(s: &mut String, plan: &[Case], results: &[CaseResult]) {
             s,
             "- {}: {why}; estimated CPU {} s",
             c.label(),
-            estimate_cpu(c, &done).map_or("unknown (no run of this engine made)".into(), num)
+            estimate_cpu(c, &done).map_or("unknown (no run made)".into(), num)
         );
     }
     let _ = writeln!(s);
