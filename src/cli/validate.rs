@@ -1,5 +1,5 @@
 //! `espm-post validate [-o DIR] [--quick] [--engines builtin,liggghts] [--speeds LIST]
-//! [--mu LIST]`: the validation table (`crate::validation`); prints where the table is and
+//! [--mu LIST] [--table-only]`: the validation table (`crate::validation`); prints where the table is and
 //! each run's line count.
 
 use crate::dem::RunOptions;
@@ -31,6 +31,10 @@ pub struct Args {
     /// with `espm-post reproduce`; with --quick, the output directory].
     #[arg(long)]
     pub store: Option<PathBuf>,
+    /// Measure nothing: write the table, CSV and plots again from the runs measured before
+    /// (`cases/*/case.json` in the output directory).
+    #[arg(long, conflicts_with_all = ["speeds", "mu"])]
+    pub table_only: bool,
     /// Worker threads (0 = all cores); results do not depend on it.
     #[arg(long, default_value_t = 0, value_parser = super::values::threads)]
     pub threads: usize,
@@ -48,8 +52,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .copied()
         .filter(|c| a.engines.contains(&c.engine))
         .collect();
-    let chosen = cases::filter(chosen, &a.speeds, &a.mu);
-    if chosen.is_empty() {
+    let chosen = if a.table_only {
+        Vec::new()
+    } else {
+        cases::filter(chosen, &a.speeds, &a.mu)
+    };
+    if chosen.is_empty() && !a.table_only {
         anyhow::bail!(
             "--engines, --speeds and --mu leave no run of the {} plan",
             if a.quick { "quick" } else { "full" }

@@ -162,13 +162,22 @@ pub struct RunCost {
 /// `dem_vs_liggghts.sh`); the larger is taken.
 pub const LIGGGHTS_PER_BUILTIN: f64 = 2.35;
 
+/// An estimated cost of a run not made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub cpu: f64,
+    /// The run needs a settled bed of its own and no run made settled one (all came from the
+    /// bed cache): its cost is not in `cpu`.
+    pub bed_unmeasured: bool,
+}
+
 /// The estimated CPU seconds of `case` from the runs made (`done`, with their costs): the
 /// ploughing's cost scales with the steps, as 1/v_c at a fixed travel, from the made run of the
 /// same engine nearest in speed; a bed is added when no made run shares its μ and seed (the
 /// largest settling measured; every LIGGGHTS run settles its own). A LIGGGHTS run without a
 /// LIGGGHTS run made is estimated from the built-in runs times [`LIGGGHTS_PER_BUILTIN`].
 /// `None` when no run of either was made.
-pub fn estimate_cpu(case: &Case, done: &[(Case, RunCost)]) -> Option<f64> {
+pub fn estimate_cpu(case: &Case, done: &[(Case, RunCost)]) -> Option<Estimate> {
     let of = |engine: Engine| -> Vec<&(Case, RunCost)> {
         done.iter().filter(|(c, _)| c.engine == engine).collect()
     };
@@ -182,16 +191,19 @@ pub fn estimate_cpu(case: &Case, done: &[(Case, RunCost)]) -> Option<f64> {
     })?;
     let plough = cost.plough_cpu * near.vc / case.vc;
     // a LIGGGHTS deck settles its own bed on every run
-    let has_bed = case.engine == Engine::Builtin
-        && same
+    let needs_bed = case.engine == Engine::Liggghts
+        || !same
             .iter()
             .any(|(c, _)| c.mu == case.mu && c.seed == case.seed);
-    let bed = if has_bed {
-        0.0
-    } else {
+    let bed = if needs_bed {
         same.iter().map(|(_, c)| c.settle_cpu).fold(0.0, f64::max)
+    } else {
+        0.0
     };
-    Some(factor * (plough + bed))
+    Some(Estimate {
+        cpu: factor * (plough + bed),
+        bed_unmeasured: needs_bed && bed == 0.0,
+    })
 }
 
 #[cfg(test)]
@@ -231,16 +243,25 @@ mod tests {
                 settle_cpu: 300.0,
             },
         )];
-        assert_eq!(estimate_cpu(&c(1.0, 0.3), &done), Some(1000.0));
-        assert_eq!(estimate_cpu(&c(5.0, 0.07), &done), Some(500.0));
+        let cpu = |case: &Case, done: &[(Case, RunCost)]| estimate_cpu(case, done).map(|e| e.cpu);
+        assert_eq!(cpu(&c(1.0, 0.3), &done), Some(1000.0));
+        assert_eq!(cpu(&c(5.0, 0.07), &done), Some(500.0));
         let lig = Case {
             engine: Engine::Liggghts,
             ..c(10.0, 0.3)
         };
-        assert_eq!(
-            estimate_cpu(&lig, &done),
-            Some(LIGGGHTS_PER_BUILTIN * 400.0)
-        );
+        assert_eq!(cpu(&lig, &done), Some(LIGGGHTS_PER_BUILTIN * 400.0));
+        // a bed from the cache: the new material's bed is not counted, and says so
+        let cached = [(
+            c(10.0, 0.3),
+            RunCost {
+                plough_cpu: 100.0,
+                settle_cpu: 0.0,
+            },
+        )];
+        let e = estimate_cpu(&c(10.0, 0.07), &cached).unwrap();
+        assert!(e.cpu == 100.0 && e.bed_unmeasured);
+        assert!(!estimate_cpu(&c(5.0, 0.3), &cached).unwrap().bed_unmeasured);
         assert_eq!(estimate_cpu(&lig, &[]), None);
     }
 }

@@ -35,7 +35,8 @@ pub struct Plan {
     pub out: PathBuf,
     /// The cut-down scene (`reproduce::scenes::quick`) and its short list ([`cases::quick`]).
     pub quick: bool,
-    /// The runs to measure now, in order.
+    /// The runs to measure now, in order (none: the table is written again from the runs
+    /// measured before).
     pub cases: Vec<Case>,
     /// The full list the README accounts for (what is not measured is named as left out).
     pub all: Vec<Case>,

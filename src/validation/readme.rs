@@ -275,12 +275,15 @@ fn left_out(s: &mut String, plan: &[Case], results: &[CaseResult]) {
             .find(|r| r.case == *c)
             .and_then(|r| r.error.clone())
             .map_or("not run (time)".to_string(), |e| format!("failed: {e}"));
-        let _ = writeln!(
-            s,
-            "- {}: {why}; estimated CPU {} s",
-            c.label(),
-            estimate_cpu(c, &done).map_or("unknown (no run made)".into(), num)
-        );
+        let cost = estimate_cpu(c, &done).map_or("unknown (no run made)".into(), |e| {
+            let bed = if e.bed_unmeasured {
+                " and a settled bed of its own (no run made settled one: not measured)"
+            } else {
+                ""
+            };
+            format!("{} s{bed}", num(e.cpu))
+        });
+        let _ = writeln!(s, "- {}: {why}; estimated CPU {cost}", c.label());
     }
     let _ = writeln!(s);
 }
