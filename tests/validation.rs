@@ -163,13 +163,36 @@ fn the_quick_table_has_every_predictor_tied_to_forces_json() {
         .count();
     assert_eq!(table_rows, rows.len());
     for png in [
-        "fx_vc_builtin_mu0.3.png",
-        "fy_vc_builtin_mu0.3.png",
+        "fx_vc_builtin_mu0p3.png",
+        "fy_vc_builtin_mu0p3.png",
         "espm_vs_dem.png",
     ] {
         assert!(out.join(png).is_file(), "{png}");
         assert!(readme.contains(png), "{png}");
     }
+
+    // --table-only writes the same table again from the runs' case.json, measuring nothing
+    let csv = std::fs::read_to_string(out.join("validation.csv")).unwrap();
+    std::fs::remove_file(out.join("validation.csv")).unwrap();
+    let o = espm_post()
+        .args(["validate", "--quick", "--table-only", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .all(|l| !l.starts_with('['))
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("validation.csv")).unwrap(),
+        csv
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("README.md")).unwrap(),
+        readme
+    );
 }
 
 #[test]
