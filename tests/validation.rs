@@ -65,9 +65,12 @@ fn the_quick_table_has_every_predictor_tied_to_forces_json() {
                 assert!(v.is_finite(), "{name} = {cell} in {r:?}");
             }
         }
-        for name in ["fx", "fy", "delta_deg", "cpu_s"] {
+        for name in ["fx", "fy", "cpu_s"] {
             assert!(r[col(name)].parse::<f64>().is_ok(), "{name} in {r:?}");
         }
+        // δ of every force but a zero one (a side of the blade no grain touched)
+        let zero = r[col("fx")] == "0" && r[col("fy")] == "0";
+        assert_eq!(r[col("delta_deg")].parse::<f64>().is_ok(), !zero, "{r:?}");
     }
     assert!(runs.iter().all(|n| rows.iter().any(|r| r[0].contains(n))));
     // the v_c = 10 rows have two seeds and a spread; v_c = 20 one
