@@ -52,8 +52,12 @@ pub fn render(
         let _ = writeln!(s, "- [{p}]({p})");
     }
     let _ = writeln!(s, "\n## Commands\n");
-    let mut commands: Vec<String> = results.iter().map(|r| as_installed(&r.command)).collect();
-    commands.dedup();
+    let mut commands: Vec<String> = Vec::new();
+    for c in results.iter().map(|r| as_installed(&r.command)) {
+        if !commands.contains(&c) {
+            commands.push(c);
+        }
+    }
     for c in commands {
         let _ = writeln!(s, "    nice -n 10 {c}");
     }
