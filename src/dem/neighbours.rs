@@ -18,30 +18,31 @@
 use super::system::nearest;
 
 /// A half neighbour list in compressed rows: body i's neighbours k > i are
-/// `nbr[start[i]..start[i + 1]]`, with their constants `pair[...]`; the per-step state of
-/// entry e (see [`PairState`]) is kept beside the list by its user, entry for entry.
-/// The transpose: the entries naming body k are `t_entry[t_start[k]..t_start[k + 1]]`
-/// (ascending), owned by the bodies `t_owner[...]`.
+/// `nbr[start[i]..start[i + 1]]`, with their constants `pair[...]`; the tangential history
+/// of entry e is kept beside the list by its user, entry for entry.
+/// The transpose: the entries naming body k, in ascending entry order, are the places
+/// `t_start[k]..t_start[k + 1]`, owned by the bodies `t_owner[...]`; entry e is at place
+/// `t_pos[e]`. A user keeps each pair's [`Reaction`] at its place, so that a body reads the
+/// reactions of the pairs it does not own in a row.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
     pub nbr: Vec<u32>,
     pub t_start: Vec<usize>,
-    pub t_entry: Vec<u32>,
     pub t_owner: Vec<u32>,
+    /// Per entry: its place in the transpose.
+    pub t_pos: Vec<u32>,
     /// Per entry: the partner, r_i + r_j and √m_eff, fixed while the pair is listed.
     pub pair: Vec<PairConst>,
     /// Positions at build time (the rebuild criterion is a displacement of skin / 2).
     pub reference: Vec<[f64; 2]>,
 }
 
-/// What a pass keeps per listed pair.
+/// What a pass leaves for the partner of a listed pair, at the pair's place in the
+/// transpose: the force on the owner (the partner feels its negative), the normal force F_n
+/// and the tangential force f_t (the same along either body's own t̂); zero out of contact.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct PairState {
-    /// Tangential history ξ (0 without friction or out of contact).
-    pub xi: f64,
-    /// Force on the owner (the partner feels its negative), normal force F_n and tangential
-    /// force f_t (the same along either body's own t̂).
+pub struct Reaction {
     pub f: [f64; 2],
     pub normal: f64,
     pub tangential: f64,
@@ -171,10 +172,10 @@ pub struct BuildInput<'a> {
 
 impl NeighbourList {
     /// The rows of bodies `range` into `rows` (cleared first), carrying histories over from
-    /// this list and its entries' `state` (same body indices).
+    /// this list and its entries' histories `xi` (same body indices).
     pub fn rows(
         &self,
-        state: &[PairState],
+        xi: &[f64],
         range: std::ops::Range<usize>,
         input: &BuildInput,
         cells: &Cells,
@@ -185,17 +186,13 @@ impl NeighbourList {
         rows.pair.clear();
         rows.xi.clear();
         for i in range {
-            self.row(state, i, input, cells, rows);
+            self.row(xi, i, input, cells, rows);
         }
     }
 
     /// The list of `parts` (the rows of consecutive ranges of bodies covering them all, in
-    /// order), with `state` refilled entry for entry (histories carried, forces zeroed).
-    pub fn assemble(
-        parts: &[Rows],
-        input: &BuildInput,
-        state: &mut Vec<PairState>,
-    ) -> NeighbourList {
+    /// order), with the histories `xi` refilled entry for entry (carried over, or 0).
+    pub fn assemble(parts: &[Rows], input: &BuildInput, xi: &mut Vec<f64>) -> NeighbourList {
         let n = input.pos.len();
         let total: usize = parts.iter().map(|r| r.nbr.len()).sum();
         let mut list = NeighbourList {
@@ -205,7 +202,7 @@ impl NeighbourList {
             reference: input.pos.to_vec(),
             ..NeighbourList::default()
         };
-        state.clear();
+        xi.clear();
         list.start.push(0);
         for rows in parts {
             for len in &rows.len {
@@ -215,19 +212,16 @@ impl NeighbourList {
             list.nbr.extend_from_slice(&rows.nbr);
             list.pair.extend_from_slice(&rows.pair);
             if input.history {
-                state.extend(rows.xi.iter().map(|&xi| PairState {
-                    xi,
-                    ..Default::default()
-                }));
+                xi.extend_from_slice(&rows.xi);
             }
         }
-        state.resize(total, PairState::default());
+        xi.resize(total, 0.0);
         list.transpose(n);
         list
     }
 
     /// Fills the transpose by a counting sort of the entries by partner (stable: ascending
-    /// entry order per partner).
+    /// entry order per partner), and each entry's place in it.
     fn transpose(&mut self, n: usize) {
         let mut t_start = vec![0usize; n + 1];
         for &k in &self.nbr {
@@ -237,29 +231,22 @@ impl NeighbourList {
             t_start[k + 1] += t_start[k];
         }
         let mut fill = t_start.clone();
-        let mut t_entry = vec![0u32; self.nbr.len()];
+        let mut t_pos = vec![0u32; self.nbr.len()];
         let mut t_owner = vec![0u32; self.nbr.len()];
         for i in 0..n {
             for e in self.start[i]..self.start[i + 1] {
                 let k = self.nbr[e] as usize;
-                t_entry[fill[k]] = e as u32;
+                t_pos[e] = fill[k] as u32;
                 t_owner[fill[k]] = i as u32;
                 fill[k] += 1;
             }
         }
         self.t_start = t_start;
-        self.t_entry = t_entry;
+        self.t_pos = t_pos;
         self.t_owner = t_owner;
     }
 
-    fn row(
-        &self,
-        state: &[PairState],
-        i: usize,
-        input: &BuildInput,
-        cells: &Cells,
-        rows: &mut Rows,
-    ) {
+    fn row(&self, xi: &[f64], i: usize, input: &BuildInput, cells: &Cells, rows: &mut Rows) {
         let p = input.pos[i];
         let c = cells.coord(&p);
         let first = rows.nbr.len();
@@ -277,7 +264,7 @@ impl NeighbourList {
         }
         if input.history {
             for e in first..rows.nbr.len() {
-                let h = self.history(state, i, rows.nbr[e]);
+                let h = self.history(xi, i, rows.nbr[e]);
                 rows.xi.push(h);
             }
         }
@@ -304,7 +291,7 @@ impl NeighbourList {
     }
 
     /// The tangential history of the pair (i, k), 0 when the pair was not listed.
-    fn history(&self, state: &[PairState], i: usize, k: u32) -> f64 {
+    fn history(&self, xi: &[f64], i: usize, k: u32) -> f64 {
         if i + 1 >= self.start.len() {
             return 0.0;
         }
@@ -312,7 +299,7 @@ impl NeighbourList {
         self.nbr[range.clone()]
             .iter()
             .position(|&j| j == k)
-            .map_or(0.0, |p| state[range.start + p].xi)
+            .map_or(0.0, |p| xi[range.start + p])
     }
 
     /// Number of bodies listed.
@@ -374,16 +361,19 @@ mod tests {
             want.sort();
             got.sort();
             assert_eq!(got, want, "body {i}");
-            // the transpose names i's owners in entry order
-            let t = list.t_start[i]..list.t_start[i + 1];
-            let entries = &list.t_entry[t.clone()];
-            assert!(entries.windows(2).all(|w| w[0] < w[1]));
-            for (&e, &o) in entries.iter().zip(&list.t_owner[t]) {
-                assert_eq!(list.nbr[e as usize] as usize, i);
-                let (a, b) = (list.start[o as usize], list.start[o as usize + 1]);
-                assert!((a..b).contains(&(e as usize)));
+            // i's entries have their places in their partners' transposed rows
+            for e in list.start[i]..list.start[i + 1] {
+                let (k, at) = (list.nbr[e] as usize, list.t_pos[e] as usize);
+                assert!((list.t_start[k]..list.t_start[k + 1]).contains(&at));
+                assert_eq!(list.t_owner[at] as usize, i);
             }
+            // the transpose names i's owners in entry order
+            let owners = &list.t_owner[list.t_start[i]..list.t_start[i + 1]];
+            assert!(owners.windows(2).all(|w| w[0] < w[1]));
         }
+        let mut places = list.t_pos.clone();
+        places.sort();
+        assert!(places.iter().enumerate().all(|(p, &t)| p == t as usize));
         assert_eq!(across > 0, period.is_some(), "{across} pairs across x = 0");
     }
 
@@ -406,30 +396,28 @@ mod tests {
             period: None,
         };
         let cells = Cells::new(&input);
-        let build = |old: &NeighbourList, state: &[PairState], cuts: &[usize]| {
+        let build = |old: &NeighbourList, xi: &[f64], cuts: &[usize]| {
             let parts: Vec<Rows> = cuts
                 .windows(2)
                 .map(|w| {
                     let mut rows = Rows::default();
-                    old.rows(state, w[0]..w[1], &input, &cells, &mut rows);
+                    old.rows(xi, w[0]..w[1], &input, &cells, &mut rows);
                     rows
                 })
                 .collect();
-            let mut new_state = Vec::new();
-            let list = NeighbourList::assemble(&parts, &input, &mut new_state);
-            (list, new_state)
+            let mut new_xi = Vec::new();
+            let list = NeighbourList::assemble(&parts, &input, &mut new_xi);
+            (list, new_xi)
         };
-        let (whole, mut state) = build(&NeighbourList::default(), &[], &[0, n]);
-        for (e, s) in state.iter_mut().enumerate() {
-            s.xi = e as f64 + 1.0;
+        let (whole, mut xi) = build(&NeighbourList::default(), &[], &[0, n]);
+        for (e, s) in xi.iter_mut().enumerate() {
+            *s = e as f64 + 1.0;
         }
-        let (split, split_state) = build(&whole, &state, &[0, 17, 150, n]);
+        let (split, split_xi) = build(&whole, &xi, &[0, 17, 150, n]);
         assert_eq!(split.start, whole.start);
         assert_eq!(split.nbr, whole.nbr);
-        assert_eq!(split.t_entry, whole.t_entry);
-        let xi: Vec<f64> = split_state.iter().map(|s| s.xi).collect();
-        let want: Vec<f64> = state.iter().map(|s| s.xi).collect();
-        assert_eq!(xi, want, "the same pairs keep their histories");
+        assert_eq!(split.t_pos, whole.t_pos);
+        assert_eq!(split_xi, xi, "the same pairs keep their histories");
     }
 
     #[test]

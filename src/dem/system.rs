@@ -17,9 +17,10 @@
 //! per step over the current buffer (x^n, v^{n−½}), run by a team of threads (`team.rs`)
 //! spawned once per [`System::run`], each member owning a contiguous range of bodies (of
 //! about equal work, re-split at each list build). Phase A: each contact is computed once,
-//! by the body whose (half) neighbour row lists it, which keeps the pair's force for its
-//! partner and sums its own pairs, walls and weight. Barrier. Phase B: each body adds the
-//! reactions of the pairs its partners own, in the fixed order of the transposed list, and
+//! by the body whose (half) neighbour row lists it, which writes the pair's force for its
+//! partner at the pair's place in the transposed list and sums its own pairs, walls and
+//! weight. Barrier. Phase B: each body adds the reactions of the pairs its partners own, read
+//! in a row in the fixed order of the transposed list, and
 //! writes v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer.
 //! Barrier (with sleeping, a third phase first marks the sleepers a moving body touches).
 //! List builds run on the same team: the leader sorts the positions into cells, each member
@@ -31,7 +32,7 @@
 
 use super::DemError;
 use super::law::{ContactLaw, Kinematics, contact};
-use super::neighbours::{BuildInput, Cells, NeighbourList, PairState, Rows};
+use super::neighbours::{BuildInput, Cells, NeighbourList, Reaction, Rows};
 use super::team::{self, LeaderCell, Member, Raw};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -160,8 +161,10 @@ pub struct System {
     nxt: Vec<Dyn>,
     load: Vec<Load>,
     list: NeighbourList,
-    /// Per list entry: tangential history and the pair's force of the last pass.
-    state: Vec<PairState>,
+    /// Per list entry: the tangential history ξ (0 without friction).
+    xi: Vec<f64>,
+    /// Per place in the transposed list: the pair's force of the last pass, for the partner.
+    react: Vec<Reaction>,
     /// Per team member: the rows it found at the last list build.
     rows: Vec<Rows>,
     /// Positions at the last list build.
@@ -228,7 +231,8 @@ impl System {
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
-            state: Vec::new(),
+            xi: Vec::new(),
+            react: Vec::new(),
             rows: Vec::new(),
             pos: Vec::with_capacity(n),
             split: Split::default(),
@@ -344,12 +348,12 @@ impl System {
                 let (a, b) = (self.cur[i].x, self.cur[j].x);
                 let l = [nearest(a[0] - b[0], self.cfg.period), a[1] - b[1]];
                 if l[0] * l[0] + l[1] * l[1] < pc.rs * pc.rs {
-                    let st = &self.state[e];
+                    let q = &self.react[self.list.t_pos[e] as usize];
                     out.push(PairContact {
                         i,
                         j,
-                        force: st.f,
-                        normal: st.normal,
+                        force: q.f,
+                        normal: q.normal,
                         branch: l,
                     });
                 }
@@ -435,7 +439,7 @@ impl System {
                 if d < rs {
                     e.elastic += 0.5 * law.kn * (rs - d).powi(2);
                     if law.has_friction() {
-                        e.elastic += 0.5 * law.kt * self.state[e_idx].xi.powi(2);
+                        e.elastic += 0.5 * law.kt * self.xi[e_idx].powi(2);
                     }
                 }
             }
@@ -484,12 +488,13 @@ impl System {
         let size = self.team_size();
         self.rows.resize_with(size, Rows::default);
         let ranges = self.split.balanced(&self.list, self.cur.len(), size);
-        let state = &mut self.state;
-        let state_raw = Raw::of(state);
+        let (xi_raw, react_raw) = (Raw::of(&mut self.xi), Raw::of(&mut self.react));
         let mut built = Built {
             list: &mut self.list,
-            state,
-            state_raw,
+            xi: &mut self.xi,
+            xi_raw,
+            react: &mut self.react,
+            react_raw,
             pos: &mut self.pos,
             cells: None,
             ranges,
@@ -593,9 +598,14 @@ struct Slot(AtomicU64);
 /// What a list build replaces: written by the leader alone (see [`LeaderCell`]).
 struct Built<'a> {
     list: &'a mut NeighbourList,
-    state: &'a mut Vec<PairState>,
-    /// `state`'s elements, written in disjoint rows by the force phase.
-    state_raw: Raw<PairState>,
+    /// Tangential histories per entry.
+    xi: &'a mut Vec<f64>,
+    /// `xi`'s elements, written in disjoint rows by the force phase.
+    xi_raw: Raw<f64>,
+    /// Reactions per place in the transpose.
+    react: &'a mut Vec<Reaction>,
+    /// `react`'s elements, each written by the owner of its pair in the force phase.
+    react_raw: Raw<Reaction>,
     /// Positions at the build (the list's input).
     pos: &'a mut Vec<[f64; 2]>,
     cells: Option<Cells>,
@@ -728,20 +738,24 @@ impl Shared<'_> {
         // SAFETY: each member writes its own buffer and its own bodies' walls.
         let rows = unsafe { self.rows.part(rank..rank + 1) };
         b.list
-            .rows(b.state, range.clone(), &input, cells, &mut rows[0]);
+            .rows(b.xi, range.clone(), &input, cells, &mut rows[0]);
         let near = unsafe { self.near_walls.part(range.clone()) };
         for (i, out) in range.zip(near) {
             *out = self.walls_within_reach(i, b.pos[i]);
         }
     }
 
-    /// The members' rows into the new list, its state, and the members' new ranges (from
+    /// The members' rows into the new list, its histories and zeroed reactions, and the
+    /// members' new ranges (from
     /// their times on the old ones, which restart).
     fn assemble(&self, b: &mut Built) {
         // SAFETY: the leader alone runs, the others wait at a barrier.
         let rows = unsafe { self.rows.all() };
-        *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.state);
-        b.state_raw = Raw::of(b.state);
+        *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.xi);
+        b.xi_raw = Raw::of(b.xi);
+        b.react.clear();
+        b.react.resize(b.list.nbr.len(), Reaction::default());
+        b.react_raw = Raw::of(b.react);
         let busy = self.busy.iter().map(|t| t.0.load(Ordering::Relaxed) as f64);
         let split = Split {
             ranges: std::mem::take(&mut b.ranges),
@@ -800,8 +814,9 @@ impl Shared<'_> {
         }
     }
 
-    /// Phase A over `range`: each listed pair once (its force on the owner kept in the
-    /// pair's state), the owner's sum with its walls and weight into `partial`.
+    /// Phase A over `range`: each listed pair once (its force on the owner written at the
+    /// pair's place in the transpose), the owner's sum with its walls and weight into
+    /// `partial`.
     fn forces<const F: bool, const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
@@ -809,19 +824,21 @@ impl Shared<'_> {
         kick: f64,
     ) {
         let (nw, stride) = (self.cfg.walls.len(), self.cfg.walls.len().max(1));
-        // SAFETY: in phase A each member writes the pair states, wall histories and partial
-        // sums of its own bodies, and nobody writes cur, awake or near_walls.
+        // SAFETY: in phase A each member writes the histories, reactions (at their places),
+        // wall histories and partial sums of its own bodies' pairs, and nobody writes cur,
+        // awake or near_walls.
         let b = unsafe { self.built.get() };
         let ctx = unsafe { self.pass(b, cur, kick) };
         let start = &b.list.start;
-        let state = unsafe { b.state_raw.part(start[range.start]..start[range.end]) };
+        let xi = unsafe { b.xi_raw.part(start[range.start]..start[range.end]) };
         let wxi = unsafe { self.wall_xi.part(range.start * stride..range.end * stride) };
         let partial = unsafe { self.partial.part(range.clone()) };
         let mut off = 0;
         for (k, (i, out)) in range.zip(partial).enumerate() {
             let len = start[i + 1] - start[i];
             let wrow = &mut wxi[k * stride..k * stride + nw];
-            *out = ctx.own::<F, R, S>(i, &mut state[off..off + len], wrow);
+            // SAFETY: the places of i's entries are written by i's member alone.
+            *out = unsafe { ctx.own::<F, R, S>(i, &mut xi[off..off + len], b.react_raw, wrow) };
             off += len;
         }
     }
@@ -837,15 +854,15 @@ impl Shared<'_> {
         kick: f64,
     ) -> f64 {
         // SAFETY: in phase B each member writes its own bodies' nxt and load, and nobody
-        // writes cur, awake, near_walls, partial sums or pair states.
+        // writes cur, awake, near_walls, partial sums or reactions.
         let b = unsafe { self.built.get() };
         let ctx = unsafe { self.pass(b, cur, kick) };
-        let (partial, pf) = unsafe { (self.partial.all(), b.state_raw.all()) };
+        let (partial, react) = unsafe { (self.partial.all(), b.react_raw.all()) };
         let out = unsafe { nxt.part(range.clone()) };
         let load = unsafe { self.load.part(range.clone()) };
         let mut max = 0.0f64;
         for ((i, out), load) in range.zip(out).zip(load) {
-            max = max.max(ctx.body::<R, S>(i, out, load, partial[i], pf));
+            max = max.max(ctx.body::<R, S>(i, out, load, partial[i], react));
         }
         max
     }
@@ -980,13 +997,17 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Phase A for body i: the forces of the pairs its row lists (each stored for the
-    /// partner's reaction), its walls and its weight.
+    /// Phase A for body i: the forces of the pairs its row lists (each written at the pair's
+    /// place in `react` for the partner's reaction), its walls and its weight.
+    ///
+    /// # Safety
+    /// No other member reads or writes the places of i's entries in `react` meanwhile.
     #[inline(always)]
-    fn own<const F: bool, const R: bool, const S: bool>(
+    unsafe fn own<const F: bool, const R: bool, const S: bool>(
         &self,
         i: usize,
-        state: &mut [PairState],
+        xi: &mut [f64],
+        react: Raw<Reaction>,
         wall_xi: &mut [f64],
     ) -> Partial {
         let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
@@ -1000,8 +1021,9 @@ impl Pass<'_> {
             pn: 0.0,
             torque: 0.0,
         };
-        let pairs = &self.list.pair[self.list.start[i]..self.list.start[i + 1]];
-        for (pc, st) in pairs.iter().zip(state.iter_mut()) {
+        let row = self.list.start[i]..self.list.start[i + 1];
+        let (pairs, places) = (&self.list.pair[row.clone()], &self.list.t_pos[row]);
+        for ((pc, &at), xi) in pairs.iter().zip(places).zip(xi.iter_mut()) {
             let j = pc.j as usize;
             if S && !awake_i && !self.awake[j] {
                 continue;
@@ -1010,7 +1032,9 @@ impl Pass<'_> {
             let dx = [nearest(me.x[0] - o.x[0], period), me.x[1] - o.x[1]];
             let d2 = dx[0] * dx[0] + dx[1] * dx[1];
             if d2 >= pc.rs * pc.rs {
-                *st = PairState::default();
+                *xi = 0.0;
+                // SAFETY: per the contract.
+                unsafe { react.set(at as usize, Reaction::default()) };
                 continue;
             }
             let dist = d2.sqrt();
@@ -1026,11 +1050,15 @@ impl Pass<'_> {
                 },
                 sqrt_meff: pc.sqrt_meff,
             };
-            let hist = if F { Some(&mut st.xi) } else { None };
+            let hist = if F { Some(xi) } else { None };
             let c = contact(law, &kin, hist, dt);
-            st.f = c.f;
-            st.normal = c.normal;
-            st.tangential = c.tangential;
+            let q = Reaction {
+                f: c.f,
+                normal: c.normal,
+                tangential: c.tangential,
+            };
+            // SAFETY: per the contract.
+            unsafe { react.set(at as usize, q) };
             part.f[0] += c.f[0];
             part.f[1] += c.f[1];
             part.pn += c.normal;
@@ -1096,7 +1124,7 @@ impl Pass<'_> {
         out: &mut Dyn,
         load: &mut Load,
         part: Partial,
-        pf: &[PairState],
+        react: &[Reaction],
     ) -> f64 {
         let me = self.cur[i];
         if S && me.asleep {
@@ -1116,8 +1144,7 @@ impl Pass<'_> {
         } = part;
         let ri = p.radius[i];
         let l = self.list;
-        for &e in &l.t_entry[l.t_start[i]..l.t_start[i + 1]] {
-            let q = &pf[e as usize];
+        for q in &react[l.t_start[i]..l.t_start[i + 1]] {
             f[0] -= q.f[0];
             f[1] -= q.f[1];
             pn += q.normal;

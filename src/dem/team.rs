@@ -172,6 +172,18 @@ impl<E> Raw<E> {
         unsafe { std::slice::from_raw_parts(self.ptr, self.len) }
     }
 
+    /// Writes element `i`.
+    ///
+    /// # Safety
+    /// No other member reads or writes element `i` until the next barrier, and the slice it
+    /// was taken from is alive and not reallocated.
+    #[inline(always)]
+    pub unsafe fn set(self, i: usize, value: E) {
+        assert!(i < self.len, "element {i} of {}", self.len);
+        // SAFETY: in bounds (checked), and per the contract no one else touches it meanwhile.
+        unsafe { self.ptr.add(i).write(value) }
+    }
+
     /// Elements `r`, to write.
     ///
     /// # Safety
