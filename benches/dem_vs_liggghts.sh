@@ -6,6 +6,8 @@
 # CPU-second of the whole run (user + system time of all threads or ranks, from /usr/bin/time:
 # steadier than wall time on a shared machine, but blind to what a second core adds).
 #   REPEATS=3 benches/dem_vs_liggghts.sh
+# SCENE=paper (or a scene file) runs another scene; SETTLE_TIME and TRAVEL, when set, shorten
+# its settling and ploughing for both engines alike (e.g. SCENE=paper SETTLE_TIME=3 TRAVEL=10).
 # Needs `liggghts` and `mpirun` (Open MPI); the machine may be shared: repeat, read medians.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,8 +18,14 @@ command -v liggghts >/dev/null || { echo "liggghts not found (apt-get install -y
 WORK=$(mktemp -d /tmp/dem_vs_liggghts.XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
 
-# the demo scene, settling every run (no cached bed)
-sed 's/^\[dem\]/[dem]\nbed_cache = "off"/' src/dem/demo_scene.toml >"$WORK/scene.toml"
+# the scene (the demo unless SCENE says), settling every run (no cached bed)
+SCENE=${SCENE:-demo}
+if [ -f "$SCENE" ]; then cp "$SCENE" "$WORK/base.toml"; else "$BIN" scene "$SCENE" >"$WORK/base.toml"; fi
+sed -e 's/^\[dem\]/[dem]\nbed_cache = "off"/' \
+  -e "${SETTLE_TIME:+s/^settle_time *=.*/settle_time = $SETTLE_TIME/}" \
+  -e "${TRAVEL:+s/^travel *=.*/travel = $TRAVEL/}" \
+  -e "${TRAVEL:+s/^window *=.*/window = [0.0, $TRAVEL]/}" "$WORK/base.toml" >"$WORK/scene.toml"
+echo "scene $SCENE${SETTLE_TIME:+, settle_time $SETTLE_TIME}${TRAVEL:+, travel $TRAVEL}" >&2
 "$BIN" simulate "$WORK/scene.toml" -o "$WORK/unused" --pour-data "$WORK/pour.data" >/dev/null
 val() { sed -n "s/^$1 *= *\([^ #]*\).*/\1/p" "$WORK/scene.toml" | head -1; }
 DT=$(val dt); KN=$(val kn); KT=$(val kt); EN=$(val restitution); MU=$(val friction)

@@ -101,15 +101,30 @@ pub struct PairContact {
     pub branch: [f64; 2],
 }
 
-/// Dynamic state of one body in one buffer.
+/// Position and velocity of one body in one buffer: what a partner's contact reads, 32
+/// bytes on their own (two bodies a cache line, none across two).
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
 struct Dyn {
     x: [f64; 2],
     /// v^{n−½} (or v⁰ before the first step).
     v: [f64; 2],
+}
+
+/// The rest of one body's dynamic state in one buffer, apart from [`Dyn`] (read only with
+/// rotation or sleeping).
+#[derive(Debug, Clone, Copy, Default)]
+struct Aux {
     /// ω^{n−½}; stays 0 without rotation.
     w: f64,
     asleep: bool,
+}
+
+/// One buffer of the dynamic state: the bodies' [`Dyn`] and [`Aux`].
+#[derive(Debug, Clone, Copy)]
+struct Buf {
+    dy: Raw<Dyn>,
+    aux: Raw<Aux>,
 }
 
 /// What the force pass leaves per body for step n.
@@ -159,6 +174,8 @@ pub struct System {
     props: Props,
     cur: Vec<Dyn>,
     nxt: Vec<Dyn>,
+    cur_aux: Vec<Aux>,
+    nxt_aux: Vec<Aux>,
     load: Vec<Load>,
     list: NeighbourList,
     /// Per list entry: the tangential history ξ (0 without friction).
@@ -213,21 +230,15 @@ impl System {
             });
         }
         let props = Props::new(&cfg, bodies);
-        let cur: Vec<Dyn> = bodies
-            .iter()
-            .map(|b| Dyn {
-                x: b.pos,
-                v: b.vel,
-                w: 0.0,
-                asleep: false,
-            })
-            .collect();
+        let cur: Vec<Dyn> = bodies.iter().map(|b| Dyn { x: b.pos, v: b.vel }).collect();
         let n = bodies.len();
         let mut sys = System {
             wall_xi: vec![0.0; n * cfg.walls.len().max(1)],
             cfg,
             props,
             nxt: cur.clone(),
+            cur_aux: vec![Aux::default(); n],
+            nxt_aux: vec![Aux::default(); n],
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
@@ -322,7 +333,7 @@ impl System {
     }
     /// Whether body i is asleep at step n.
     pub fn asleep(&self, i: usize) -> bool {
-        self.cur[i].asleep
+        self.cur_aux[i].asleep
     }
     /// Sum of f^n over the driven discs: the force of the grains on the plough.
     pub fn driven_force(&self) -> [f64; 2] {
@@ -504,7 +515,16 @@ impl System {
         let shared = Shared {
             cfg: &self.cfg,
             props: &self.props,
-            bufs: [Raw::of(&mut self.cur), Raw::of(&mut self.nxt)],
+            bufs: [
+                Buf {
+                    dy: Raw::of(&mut self.cur),
+                    aux: Raw::of(&mut self.cur_aux),
+                },
+                Buf {
+                    dy: Raw::of(&mut self.nxt),
+                    aux: Raw::of(&mut self.nxt_aux),
+                },
+            ],
             load: Raw::of(&mut self.load),
             partial: Raw::of(&mut self.partial),
             awake: Raw::of(&mut self.awake),
@@ -536,6 +556,7 @@ impl System {
         self.step = step0 + last;
         if last % 2 == 1 {
             std::mem::swap(&mut self.cur, &mut self.nxt);
+            std::mem::swap(&mut self.cur_aux, &mut self.nxt_aux);
         }
         error.map_or(Ok(()), Err)
     }
@@ -621,8 +642,8 @@ struct Built<'a> {
 struct Shared<'a> {
     cfg: &'a Config,
     props: &'a Props,
-    /// The two buffers of [`Dyn`]: pass k reads `bufs[k % 2]` and writes the other.
-    bufs: [Raw<Dyn>; 2],
+    /// The two buffers: pass k reads `bufs[k % 2]` and writes the other.
+    bufs: [Buf; 2],
     load: Raw<Load>,
     partial: Raw<Partial>,
     awake: Raw<bool>,
@@ -688,7 +709,7 @@ impl Shared<'_> {
     /// A list build by the whole team: the leader wraps and checks the positions and sorts
     /// them into cells, each member finds its bodies' rows and walls, the leader assembles
     /// the list. False for every member when the positions are unusable.
-    fn build(&self, m: Member, cur: Raw<Dyn>, step: u64) -> bool {
+    fn build(&self, m: Member, cur: Buf, step: u64) -> bool {
         if m.is_leader() {
             // SAFETY: the others wait at the barrier below, holding no reference.
             let b = unsafe { self.built.get_mut() };
@@ -713,9 +734,9 @@ impl Shared<'_> {
 
     /// Wraps x into [0, L) when periodic, takes the positions and checks them, sorts them
     /// into cells.
-    fn prepare(&self, b: &mut Built, cur: Raw<Dyn>, step: u64) -> Result<(), DemError> {
+    fn prepare(&self, b: &mut Built, cur: Buf, step: u64) -> Result<(), DemError> {
         // SAFETY: the leader alone runs, the others wait at a barrier.
-        let cur = unsafe { cur.part(0..cur.len()) };
+        let cur = unsafe { cur.dy.part(0..cur.dy.len()) };
         if let Some(l) = self.cfg.period {
             for d in cur.iter_mut() {
                 d.x[0] = d.x[0].rem_euclid(l);
@@ -799,13 +820,14 @@ impl Shared<'_> {
     ///
     /// # Safety
     /// Nobody writes `cur`, `awake` or `near_walls` while it lives.
-    unsafe fn pass<'p>(&'p self, b: &'p Built, cur: Raw<Dyn>, kick: f64) -> Pass<'p> {
+    unsafe fn pass<'p>(&'p self, b: &'p Built, cur: Buf, kick: f64) -> Pass<'p> {
         // SAFETY: per the contract.
         unsafe {
             Pass {
                 cfg: self.cfg,
                 p: self.props,
-                cur: cur.all(),
+                cur: cur.dy.all(),
+                aux: cur.aux.all(),
                 list: b.list,
                 awake: self.awake.all(),
                 near_walls: self.near_walls.all(),
@@ -820,7 +842,7 @@ impl Shared<'_> {
     fn forces<const F: bool, const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
-        cur: Raw<Dyn>,
+        cur: Buf,
         kick: f64,
     ) {
         let (nw, stride) = (self.cfg.walls.len(), self.cfg.walls.len().max(1));
@@ -849,8 +871,8 @@ impl Shared<'_> {
     fn integrate<const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
-        cur: Raw<Dyn>,
-        nxt: Raw<Dyn>,
+        cur: Buf,
+        nxt: Buf,
         kick: f64,
     ) -> f64 {
         // SAFETY: in phase B each member writes its own bodies' nxt and load, and nobody
@@ -858,27 +880,28 @@ impl Shared<'_> {
         let b = unsafe { self.built.get() };
         let ctx = unsafe { self.pass(b, cur, kick) };
         let (partial, react) = unsafe { (self.partial.all(), b.react_raw.all()) };
-        let out = unsafe { nxt.part(range.clone()) };
+        let out = unsafe { nxt.dy.part(range.clone()) };
+        let out_aux = unsafe { nxt.aux.part(range.clone()) };
         let load = unsafe { self.load.part(range.clone()) };
         let mut max = 0.0f64;
-        for ((i, out), load) in range.zip(out).zip(load) {
-            max = max.max(ctx.body::<R, S>(i, out, load, partial[i], react));
+        for (((i, out), out_aux), load) in range.zip(out).zip(out_aux).zip(load) {
+            max = max.max(ctx.body::<R, S>(i, out, out_aux, load, partial[i], react));
         }
         max
     }
 
     /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
     /// moving body touches.
-    fn mark_awake(&self, range: Range<usize>, cur: Raw<Dyn>) {
+    fn mark_awake(&self, range: Range<usize>, cur: Buf) {
         let rule = self.cfg.sleep.expect("sleep rule");
         let (p, period) = (self.props, self.cfg.period);
         // SAFETY: in this phase each member writes its own bodies' flags; nobody writes cur.
         let l = &*unsafe { self.built.get() }.list;
-        let cur = unsafe { cur.all() };
+        let (aux, cur) = unsafe { (cur.aux.all(), cur.dy.all()) };
         let awake = unsafe { self.awake.part(range.clone()) };
         for (i, a) in range.zip(awake) {
             let me = &cur[i];
-            if !me.asleep {
+            if !aux[i].asleep {
                 *a = true;
                 continue;
             }
@@ -891,7 +914,7 @@ impl Shared<'_> {
                     p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
                 let rs = p.radius[i] + p.radius[j];
                 let dx = nearest(me.x[0] - o.x[0], period);
-                !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+                !aux[j].asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
             });
         }
     }
@@ -989,6 +1012,7 @@ struct Pass<'a> {
     cfg: &'a Config,
     p: &'a Props,
     cur: &'a [Dyn],
+    aux: &'a [Aux],
     list: &'a NeighbourList,
     /// Per body, whether it takes part in the step (sleeping only).
     awake: &'a [bool],
@@ -1044,7 +1068,7 @@ impl Pass<'_> {
                 delta: pc.rs - dist,
                 dv: [me.v[0] - o.v[0], me.v[1] - o.v[1]],
                 spin: if R {
-                    ri * me.w + p.radius[j] * o.w
+                    ri * self.aux[i].w + p.radius[j] * self.aux[j].w
                 } else {
                     0.0
                 },
@@ -1101,7 +1125,7 @@ impl Pass<'_> {
                 n: wall.normal,
                 delta: ri - d,
                 dv: me.v,
-                spin: if R { ri * me.w } else { 0.0 },
+                spin: if R { ri * self.aux[i].w } else { 0.0 },
                 sqrt_meff: (1.0 / p.inv_mass[i]).sqrt(),
             };
             let hist = if F { Some(&mut wall_xi[w]) } else { None };
@@ -1122,14 +1146,16 @@ impl Pass<'_> {
         &self,
         i: usize,
         out: &mut Dyn,
+        out_aux: &mut Aux,
         load: &mut Load,
         part: Partial,
         react: &[Reaction],
     ) -> f64 {
-        let me = self.cur[i];
-        if S && me.asleep {
+        let (me, aux) = (self.cur[i], self.aux[i]);
+        if S && aux.asleep {
             if !self.awake[i] {
                 *out = me;
+                *out_aux = aux;
                 load.v_now = [0.0; 2];
                 load.w_now = 0.0;
                 return self.displacement2(i, me.x);
@@ -1161,8 +1187,8 @@ impl Pass<'_> {
         let mut w = 0.0;
         if R {
             let alpha = torque * p.inv_inertia[i];
-            w = me.w + kick * dt * alpha;
-            load.w_now = me.w + h * alpha;
+            w = aux.w + kick * dt * alpha;
+            load.w_now = aux.w + h * alpha;
         }
         let mut asleep = false;
         if S && !p.driven[i] {
@@ -1182,7 +1208,10 @@ impl Pass<'_> {
         } else {
             [me.x[0] + dt * v[0], me.x[1] + dt * v[1]]
         };
-        *out = Dyn { x, v, w, asleep };
+        *out = Dyn { x, v };
+        if R || S {
+            *out_aux = Aux { w, asleep };
+        }
         self.displacement2(i, x)
     }
 
