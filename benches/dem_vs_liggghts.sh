@@ -7,13 +7,16 @@
 # steadier than wall time on a shared machine, but blind to what a second core adds).
 #   REPEATS=3 benches/dem_vs_liggghts.sh
 # SCENE=paper (or a scene file) runs another scene; SETTLE_TIME and TRAVEL, when set, shorten
-# its settling and ploughing for both engines alike (e.g. SCENE=paper SETTLE_TIME=3 TRAVEL=10).
+# its settling and ploughing for both engines alike (e.g. SCENE=paper SETTLE_TIME=3 TRAVEL=10);
+# BIN=FILE benches that espm-post binary instead of building this checkout's.
 # Needs `liggghts` and `mpirun` (Open MPI); the machine may be shared: repeat, read medians.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPEATS=${REPEATS:-3}
-cargo build --release --quiet
-BIN=${CARGO_TARGET_DIR:-target}/release/espm-post
+if [ -z "${BIN:-}" ]; then
+  cargo build --release --quiet
+  BIN=${CARGO_TARGET_DIR:-target}/release/espm-post
+fi
 command -v liggghts >/dev/null || { echo "liggghts not found (apt-get install -y liggghts)"; exit 1; }
 WORK=$(mktemp -d /tmp/dem_vs_liggghts.XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
