@@ -120,11 +120,19 @@ struct Aux {
     asleep: bool,
 }
 
-/// One buffer of the dynamic state: the bodies' [`Dyn`] and [`Aux`].
+/// One buffer of the dynamic state: the bodies' [`Dyn`] and [`Aux`], and (sleeping only)
+/// whether each body [`stirs`].
 #[derive(Debug, Clone, Copy)]
 struct Buf {
     dy: Raw<Dyn>,
     aux: Raw<Aux>,
+    stir: Raw<bool>,
+}
+
+/// Whether a body wakes a sleeping one it touches: it is awake, and driven or at least as fast
+/// as the sleep speed (false without sleeping).
+fn stirs(rule: Option<&SleepRule>, driven: bool, v: [f64; 2], asleep: bool) -> bool {
+    rule.is_some_and(|r| !asleep && (driven || v[0].powi(2) + v[1].powi(2) >= r.speed * r.speed))
 }
 
 /// What the force pass leaves per body for step n.
@@ -176,6 +184,8 @@ pub struct System {
     nxt: Vec<Dyn>,
     cur_aux: Vec<Aux>,
     nxt_aux: Vec<Aux>,
+    cur_stir: Vec<bool>,
+    nxt_stir: Vec<bool>,
     load: Vec<Load>,
     list: NeighbourList,
     /// Per list entry: the tangential history ξ (0 without friction).
@@ -232,6 +242,10 @@ impl System {
         let props = Props::new(&cfg, bodies);
         let cur: Vec<Dyn> = bodies.iter().map(|b| Dyn { x: b.pos, v: b.vel }).collect();
         let n = bodies.len();
+        let stir: Vec<bool> = bodies
+            .iter()
+            .map(|b| stirs(cfg.sleep.as_ref(), b.driven, b.vel, false))
+            .collect();
         let mut sys = System {
             wall_xi: vec![0.0; n * cfg.walls.len().max(1)],
             cfg,
@@ -239,6 +253,8 @@ impl System {
             nxt: cur.clone(),
             cur_aux: vec![Aux::default(); n],
             nxt_aux: vec![Aux::default(); n],
+            nxt_stir: stir.clone(),
+            cur_stir: stir,
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
@@ -396,6 +412,9 @@ impl System {
         self.nxt[i].v = vel;
         self.cur[i].v = vel;
         self.load[i].v_now = vel;
+        let (rule, driven) = (self.cfg.sleep.as_ref(), self.props.driven[i]);
+        self.nxt_stir[i] = stirs(rule, driven, vel, self.nxt_aux[i].asleep);
+        self.cur_stir[i] = stirs(rule, driven, vel, self.cur_aux[i].asleep);
     }
 
     /// The bodies at step n (positions x^n, velocities v^n).
@@ -519,10 +538,12 @@ impl System {
                 Buf {
                     dy: Raw::of(&mut self.cur),
                     aux: Raw::of(&mut self.cur_aux),
+                    stir: Raw::of(&mut self.cur_stir),
                 },
                 Buf {
                     dy: Raw::of(&mut self.nxt),
                     aux: Raw::of(&mut self.nxt_aux),
+                    stir: Raw::of(&mut self.nxt_stir),
                 },
             ],
             load: Raw::of(&mut self.load),
@@ -557,6 +578,7 @@ impl System {
         if last % 2 == 1 {
             std::mem::swap(&mut self.cur, &mut self.nxt);
             std::mem::swap(&mut self.cur_aux, &mut self.nxt_aux);
+            std::mem::swap(&mut self.cur_stir, &mut self.nxt_stir);
         }
         error.map_or(Ok(()), Err)
     }
@@ -882,10 +904,13 @@ impl Shared<'_> {
         let (partial, react) = unsafe { (self.partial.all(), b.react_raw.all()) };
         let out = unsafe { nxt.dy.part(range.clone()) };
         let out_aux = unsafe { nxt.aux.part(range.clone()) };
+        let out_stir = unsafe { nxt.stir.part(range.clone()) };
         let load = unsafe { self.load.part(range.clone()) };
         let mut max = 0.0f64;
-        for (((i, out), out_aux), load) in range.zip(out).zip(out_aux).zip(load) {
-            max = max.max(ctx.body::<R, S>(i, out, out_aux, load, partial[i], react));
+        let outs = out.iter_mut().zip(out_aux).zip(out_stir);
+        for ((i, ((out, out_aux), out_stir)), load) in range.zip(outs).zip(load) {
+            let d2 = ctx.body::<R, S>(i, (out, out_aux, out_stir), load, partial[i], react);
+            max = max.max(d2);
         }
         max
     }
@@ -893,11 +918,10 @@ impl Shared<'_> {
     /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
     /// moving body touches.
     fn mark_awake(&self, range: Range<usize>, cur: Buf) {
-        let rule = self.cfg.sleep.expect("sleep rule");
         let (p, period) = (self.props, self.cfg.period);
         // SAFETY: in this phase each member writes its own bodies' flags; nobody writes cur.
         let l = &*unsafe { self.built.get() }.list;
-        let (aux, cur) = unsafe { (cur.aux.all(), cur.dy.all()) };
+        let (aux, stir, cur) = unsafe { (cur.aux.all(), cur.stir.all(), cur.dy.all()) };
         let awake = unsafe { self.awake.part(range.clone()) };
         for (i, a) in range.zip(awake) {
             let me = &cur[i];
@@ -907,14 +931,15 @@ impl Shared<'_> {
             }
             let own = l.nbr[l.start[i]..l.start[i + 1]].iter();
             let others = l.t_owner[l.t_start[i]..l.t_start[i + 1]].iter();
+            // a neighbour that stirs and touches; the flag first, a byte in a small array
             *a = own.chain(others).any(|&j| {
                 let j = j as usize;
-                let o = &cur[j];
-                let moving =
-                    p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
-                let rs = p.radius[i] + p.radius[j];
-                let dx = nearest(me.x[0] - o.x[0], period);
-                !aux[j].asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+                stir[j] && {
+                    let o = &cur[j];
+                    let rs = p.radius[i] + p.radius[j];
+                    let dx = nearest(me.x[0] - o.x[0], period);
+                    dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+                }
             });
         }
     }
@@ -1145,8 +1170,7 @@ impl Pass<'_> {
     fn body<const R: bool, const S: bool>(
         &self,
         i: usize,
-        out: &mut Dyn,
-        out_aux: &mut Aux,
+        (out, out_aux, out_stir): (&mut Dyn, &mut Aux, &mut bool),
         load: &mut Load,
         part: Partial,
         react: &[Reaction],
@@ -1156,6 +1180,7 @@ impl Pass<'_> {
             if !self.awake[i] {
                 *out = me;
                 *out_aux = aux;
+                *out_stir = false;
                 load.v_now = [0.0; 2];
                 load.w_now = 0.0;
                 return self.displacement2(i, me.x);
@@ -1211,6 +1236,9 @@ impl Pass<'_> {
         *out = Dyn { x, v };
         if R || S {
             *out_aux = Aux { w, asleep };
+        }
+        if S {
+            *out_stir = stirs(self.cfg.sleep.as_ref(), p.driven[i], v, asleep);
         }
         self.displacement2(i, x)
     }
