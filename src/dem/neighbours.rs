@@ -234,9 +234,10 @@ impl NeighbourList {
         let mut t_pos = vec![0u32; self.nbr.len()];
         let mut t_owner = vec![0u32; self.nbr.len()];
         for i in 0..n {
-            for e in self.start[i]..self.start[i + 1] {
-                let k = self.nbr[e] as usize;
-                t_pos[e] = fill[k] as u32;
+            let row = self.start[i]..self.start[i + 1];
+            for (&k, at) in self.nbr[row.clone()].iter().zip(&mut t_pos[row]) {
+                let k = k as usize;
+                *at = fill[k] as u32;
                 t_owner[fill[k]] = i as u32;
                 fill[k] += 1;
             }
