@@ -17,9 +17,10 @@
 //! per step over the current buffer (x^n, v^{n−½}), run by a team of threads (`team.rs`)
 //! spawned once per [`System::run`], each member owning a contiguous range of bodies (of
 //! about equal work, re-split at each list build). Phase A: each contact is computed once,
-//! by the body whose (half) neighbour row lists it, which keeps the pair's force for its
-//! partner and sums its own pairs, walls and weight. Barrier. Phase B: each body adds the
-//! reactions of the pairs its partners own, in the fixed order of the transposed list, and
+//! by the body whose (half) neighbour row lists it, which writes the pair's force for its
+//! partner at the pair's place in the transposed list and sums its own pairs, walls and
+//! weight. Barrier. Phase B: each body adds the reactions of the pairs its partners own, read
+//! in a row in the fixed order of the transposed list, and
 //! writes v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer.
 //! Barrier (with sleeping, a third phase first marks the sleepers a moving body touches).
 //! List builds run on the same team: the leader sorts the positions into cells, each member
@@ -31,7 +32,7 @@
 
 use super::DemError;
 use super::law::{ContactLaw, Kinematics, contact};
-use super::neighbours::{BuildInput, Cells, NeighbourList, PairState, Rows};
+use super::neighbours::{BuildInput, Cells, NeighbourList, Reaction, Rows};
 use super::team::{self, LeaderCell, Member, Raw};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -100,15 +101,38 @@ pub struct PairContact {
     pub branch: [f64; 2],
 }
 
-/// Dynamic state of one body in one buffer.
+/// Position and velocity of one body in one buffer: what a partner's contact reads, 32
+/// bytes on their own (two bodies a cache line, none across two).
 #[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
 struct Dyn {
     x: [f64; 2],
     /// v^{n−½} (or v⁰ before the first step).
     v: [f64; 2],
+}
+
+/// The rest of one body's dynamic state in one buffer, apart from [`Dyn`] (read only with
+/// rotation or sleeping).
+#[derive(Debug, Clone, Copy, Default)]
+struct Aux {
     /// ω^{n−½}; stays 0 without rotation.
     w: f64,
     asleep: bool,
+}
+
+/// One buffer of the dynamic state: the bodies' [`Dyn`] and [`Aux`], and (sleeping only)
+/// whether each body [`stirs`].
+#[derive(Debug, Clone, Copy)]
+struct Buf {
+    dy: Raw<Dyn>,
+    aux: Raw<Aux>,
+    stir: Raw<bool>,
+}
+
+/// Whether a body wakes a sleeping one it touches: it is awake, and driven or at least as fast
+/// as the sleep speed (false without sleeping).
+fn stirs(rule: Option<&SleepRule>, driven: bool, v: [f64; 2], asleep: bool) -> bool {
+    rule.is_some_and(|r| !asleep && (driven || v[0].powi(2) + v[1].powi(2) >= r.speed * r.speed))
 }
 
 /// What the force pass leaves per body for step n.
@@ -158,10 +182,16 @@ pub struct System {
     props: Props,
     cur: Vec<Dyn>,
     nxt: Vec<Dyn>,
+    cur_aux: Vec<Aux>,
+    nxt_aux: Vec<Aux>,
+    cur_stir: Vec<bool>,
+    nxt_stir: Vec<bool>,
     load: Vec<Load>,
     list: NeighbourList,
-    /// Per list entry: tangential history and the pair's force of the last pass.
-    state: Vec<PairState>,
+    /// Per list entry: the tangential history ξ (0 without friction).
+    xi: Vec<f64>,
+    /// Per place in the transposed list: the pair's force of the last pass, for the partner.
+    react: Vec<Reaction>,
     /// Per team member: the rows it found at the last list build.
     rows: Vec<Rows>,
     /// Positions at the last list build.
@@ -210,25 +240,26 @@ impl System {
             });
         }
         let props = Props::new(&cfg, bodies);
-        let cur: Vec<Dyn> = bodies
-            .iter()
-            .map(|b| Dyn {
-                x: b.pos,
-                v: b.vel,
-                w: 0.0,
-                asleep: false,
-            })
-            .collect();
+        let cur: Vec<Dyn> = bodies.iter().map(|b| Dyn { x: b.pos, v: b.vel }).collect();
         let n = bodies.len();
+        let stir: Vec<bool> = bodies
+            .iter()
+            .map(|b| stirs(cfg.sleep.as_ref(), b.driven, b.vel, false))
+            .collect();
         let mut sys = System {
             wall_xi: vec![0.0; n * cfg.walls.len().max(1)],
             cfg,
             props,
             nxt: cur.clone(),
+            cur_aux: vec![Aux::default(); n],
+            nxt_aux: vec![Aux::default(); n],
+            nxt_stir: stir.clone(),
+            cur_stir: stir,
             cur,
             load: vec![Load::default(); n],
             list: NeighbourList::default(),
-            state: Vec::new(),
+            xi: Vec::new(),
+            react: Vec::new(),
             rows: Vec::new(),
             pos: Vec::with_capacity(n),
             split: Split::default(),
@@ -318,7 +349,7 @@ impl System {
     }
     /// Whether body i is asleep at step n.
     pub fn asleep(&self, i: usize) -> bool {
-        self.cur[i].asleep
+        self.cur_aux[i].asleep
     }
     /// Sum of f^n over the driven discs: the force of the grains on the plough.
     pub fn driven_force(&self) -> [f64; 2] {
@@ -344,12 +375,12 @@ impl System {
                 let (a, b) = (self.cur[i].x, self.cur[j].x);
                 let l = [nearest(a[0] - b[0], self.cfg.period), a[1] - b[1]];
                 if l[0] * l[0] + l[1] * l[1] < pc.rs * pc.rs {
-                    let st = &self.state[e];
+                    let q = &self.react[self.list.t_pos[e] as usize];
                     out.push(PairContact {
                         i,
                         j,
-                        force: st.f,
-                        normal: st.normal,
+                        force: q.f,
+                        normal: q.normal,
                         branch: l,
                     });
                 }
@@ -381,6 +412,9 @@ impl System {
         self.nxt[i].v = vel;
         self.cur[i].v = vel;
         self.load[i].v_now = vel;
+        let (rule, driven) = (self.cfg.sleep.as_ref(), self.props.driven[i]);
+        self.nxt_stir[i] = stirs(rule, driven, vel, self.nxt_aux[i].asleep);
+        self.cur_stir[i] = stirs(rule, driven, vel, self.cur_aux[i].asleep);
     }
 
     /// The bodies at step n (positions x^n, velocities v^n).
@@ -435,7 +469,7 @@ impl System {
                 if d < rs {
                     e.elastic += 0.5 * law.kn * (rs - d).powi(2);
                     if law.has_friction() {
-                        e.elastic += 0.5 * law.kt * self.state[e_idx].xi.powi(2);
+                        e.elastic += 0.5 * law.kt * self.xi[e_idx].powi(2);
                     }
                 }
             }
@@ -484,12 +518,13 @@ impl System {
         let size = self.team_size();
         self.rows.resize_with(size, Rows::default);
         let ranges = self.split.balanced(&self.list, self.cur.len(), size);
-        let state = &mut self.state;
-        let state_raw = Raw::of(state);
+        let (xi_raw, react_raw) = (Raw::of(&mut self.xi), Raw::of(&mut self.react));
         let mut built = Built {
             list: &mut self.list,
-            state,
-            state_raw,
+            xi: &mut self.xi,
+            xi_raw,
+            react: &mut self.react,
+            react_raw,
             pos: &mut self.pos,
             cells: None,
             ranges,
@@ -499,7 +534,18 @@ impl System {
         let shared = Shared {
             cfg: &self.cfg,
             props: &self.props,
-            bufs: [Raw::of(&mut self.cur), Raw::of(&mut self.nxt)],
+            bufs: [
+                Buf {
+                    dy: Raw::of(&mut self.cur),
+                    aux: Raw::of(&mut self.cur_aux),
+                    stir: Raw::of(&mut self.cur_stir),
+                },
+                Buf {
+                    dy: Raw::of(&mut self.nxt),
+                    aux: Raw::of(&mut self.nxt_aux),
+                    stir: Raw::of(&mut self.nxt_stir),
+                },
+            ],
             load: Raw::of(&mut self.load),
             partial: Raw::of(&mut self.partial),
             awake: Raw::of(&mut self.awake),
@@ -531,6 +577,8 @@ impl System {
         self.step = step0 + last;
         if last % 2 == 1 {
             std::mem::swap(&mut self.cur, &mut self.nxt);
+            std::mem::swap(&mut self.cur_aux, &mut self.nxt_aux);
+            std::mem::swap(&mut self.cur_stir, &mut self.nxt_stir);
         }
         error.map_or(Ok(()), Err)
     }
@@ -593,9 +641,14 @@ struct Slot(AtomicU64);
 /// What a list build replaces: written by the leader alone (see [`LeaderCell`]).
 struct Built<'a> {
     list: &'a mut NeighbourList,
-    state: &'a mut Vec<PairState>,
-    /// `state`'s elements, written in disjoint rows by the force phase.
-    state_raw: Raw<PairState>,
+    /// Tangential histories per entry.
+    xi: &'a mut Vec<f64>,
+    /// `xi`'s elements, written in disjoint rows by the force phase.
+    xi_raw: Raw<f64>,
+    /// Reactions per place in the transpose.
+    react: &'a mut Vec<Reaction>,
+    /// `react`'s elements, each written by the owner of its pair in the force phase.
+    react_raw: Raw<Reaction>,
     /// Positions at the build (the list's input).
     pos: &'a mut Vec<[f64; 2]>,
     cells: Option<Cells>,
@@ -611,8 +664,8 @@ struct Built<'a> {
 struct Shared<'a> {
     cfg: &'a Config,
     props: &'a Props,
-    /// The two buffers of [`Dyn`]: pass k reads `bufs[k % 2]` and writes the other.
-    bufs: [Raw<Dyn>; 2],
+    /// The two buffers: pass k reads `bufs[k % 2]` and writes the other.
+    bufs: [Buf; 2],
     load: Raw<Load>,
     partial: Raw<Partial>,
     awake: Raw<bool>,
@@ -678,7 +731,7 @@ impl Shared<'_> {
     /// A list build by the whole team: the leader wraps and checks the positions and sorts
     /// them into cells, each member finds its bodies' rows and walls, the leader assembles
     /// the list. False for every member when the positions are unusable.
-    fn build(&self, m: Member, cur: Raw<Dyn>, step: u64) -> bool {
+    fn build(&self, m: Member, cur: Buf, step: u64) -> bool {
         if m.is_leader() {
             // SAFETY: the others wait at the barrier below, holding no reference.
             let b = unsafe { self.built.get_mut() };
@@ -703,9 +756,9 @@ impl Shared<'_> {
 
     /// Wraps x into [0, L) when periodic, takes the positions and checks them, sorts them
     /// into cells.
-    fn prepare(&self, b: &mut Built, cur: Raw<Dyn>, step: u64) -> Result<(), DemError> {
+    fn prepare(&self, b: &mut Built, cur: Buf, step: u64) -> Result<(), DemError> {
         // SAFETY: the leader alone runs, the others wait at a barrier.
-        let cur = unsafe { cur.part(0..cur.len()) };
+        let cur = unsafe { cur.dy.part(0..cur.dy.len()) };
         if let Some(l) = self.cfg.period {
             for d in cur.iter_mut() {
                 d.x[0] = d.x[0].rem_euclid(l);
@@ -728,20 +781,24 @@ impl Shared<'_> {
         // SAFETY: each member writes its own buffer and its own bodies' walls.
         let rows = unsafe { self.rows.part(rank..rank + 1) };
         b.list
-            .rows(b.state, range.clone(), &input, cells, &mut rows[0]);
+            .rows(b.xi, range.clone(), &input, cells, &mut rows[0]);
         let near = unsafe { self.near_walls.part(range.clone()) };
         for (i, out) in range.zip(near) {
             *out = self.walls_within_reach(i, b.pos[i]);
         }
     }
 
-    /// The members' rows into the new list, its state, and the members' new ranges (from
+    /// The members' rows into the new list, its histories and zeroed reactions, and the
+    /// members' new ranges (from
     /// their times on the old ones, which restart).
     fn assemble(&self, b: &mut Built) {
         // SAFETY: the leader alone runs, the others wait at a barrier.
         let rows = unsafe { self.rows.all() };
-        *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.state);
-        b.state_raw = Raw::of(b.state);
+        *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.xi);
+        b.xi_raw = Raw::of(b.xi);
+        b.react.clear();
+        b.react.resize(b.list.nbr.len(), Reaction::default());
+        b.react_raw = Raw::of(b.react);
         let busy = self.busy.iter().map(|t| t.0.load(Ordering::Relaxed) as f64);
         let split = Split {
             ranges: std::mem::take(&mut b.ranges),
@@ -785,13 +842,14 @@ impl Shared<'_> {
     ///
     /// # Safety
     /// Nobody writes `cur`, `awake` or `near_walls` while it lives.
-    unsafe fn pass<'p>(&'p self, b: &'p Built, cur: Raw<Dyn>, kick: f64) -> Pass<'p> {
+    unsafe fn pass<'p>(&'p self, b: &'p Built, cur: Buf, kick: f64) -> Pass<'p> {
         // SAFETY: per the contract.
         unsafe {
             Pass {
                 cfg: self.cfg,
                 p: self.props,
-                cur: cur.all(),
+                cur: cur.dy.all(),
+                aux: cur.aux.all(),
                 list: b.list,
                 awake: self.awake.all(),
                 near_walls: self.near_walls.all(),
@@ -800,28 +858,31 @@ impl Shared<'_> {
         }
     }
 
-    /// Phase A over `range`: each listed pair once (its force on the owner kept in the
-    /// pair's state), the owner's sum with its walls and weight into `partial`.
+    /// Phase A over `range`: each listed pair once (its force on the owner written at the
+    /// pair's place in the transpose), the owner's sum with its walls and weight into
+    /// `partial`.
     fn forces<const F: bool, const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
-        cur: Raw<Dyn>,
+        cur: Buf,
         kick: f64,
     ) {
         let (nw, stride) = (self.cfg.walls.len(), self.cfg.walls.len().max(1));
-        // SAFETY: in phase A each member writes the pair states, wall histories and partial
-        // sums of its own bodies, and nobody writes cur, awake or near_walls.
+        // SAFETY: in phase A each member writes the histories, reactions (at their places),
+        // wall histories and partial sums of its own bodies' pairs, and nobody writes cur,
+        // awake or near_walls.
         let b = unsafe { self.built.get() };
         let ctx = unsafe { self.pass(b, cur, kick) };
         let start = &b.list.start;
-        let state = unsafe { b.state_raw.part(start[range.start]..start[range.end]) };
+        let xi = unsafe { b.xi_raw.part(start[range.start]..start[range.end]) };
         let wxi = unsafe { self.wall_xi.part(range.start * stride..range.end * stride) };
         let partial = unsafe { self.partial.part(range.clone()) };
         let mut off = 0;
         for (k, (i, out)) in range.zip(partial).enumerate() {
             let len = start[i + 1] - start[i];
             let wrow = &mut wxi[k * stride..k * stride + nw];
-            *out = ctx.own::<F, R, S>(i, &mut state[off..off + len], wrow);
+            // SAFETY: the places of i's entries are written by i's member alone.
+            *out = unsafe { ctx.own::<F, R, S>(i, &mut xi[off..off + len], b.react_raw, wrow) };
             off += len;
         }
     }
@@ -832,49 +893,53 @@ impl Shared<'_> {
     fn integrate<const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
-        cur: Raw<Dyn>,
-        nxt: Raw<Dyn>,
+        cur: Buf,
+        nxt: Buf,
         kick: f64,
     ) -> f64 {
         // SAFETY: in phase B each member writes its own bodies' nxt and load, and nobody
-        // writes cur, awake, near_walls, partial sums or pair states.
+        // writes cur, awake, near_walls, partial sums or reactions.
         let b = unsafe { self.built.get() };
         let ctx = unsafe { self.pass(b, cur, kick) };
-        let (partial, pf) = unsafe { (self.partial.all(), b.state_raw.all()) };
-        let out = unsafe { nxt.part(range.clone()) };
+        let (partial, react) = unsafe { (self.partial.all(), b.react_raw.all()) };
+        let out = unsafe { nxt.dy.part(range.clone()) };
+        let out_aux = unsafe { nxt.aux.part(range.clone()) };
+        let out_stir = unsafe { nxt.stir.part(range.clone()) };
         let load = unsafe { self.load.part(range.clone()) };
         let mut max = 0.0f64;
-        for ((i, out), load) in range.zip(out).zip(load) {
-            max = max.max(ctx.body::<R, S>(i, out, load, partial[i], pf));
+        let outs = out.iter_mut().zip(out_aux).zip(out_stir);
+        for ((i, ((out, out_aux), out_stir)), load) in range.zip(outs).zip(load) {
+            let d2 = ctx.body::<R, S>(i, (out, out_aux, out_stir), load, partial[i], react);
+            max = max.max(d2);
         }
         max
     }
 
     /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
     /// moving body touches.
-    fn mark_awake(&self, range: Range<usize>, cur: Raw<Dyn>) {
-        let rule = self.cfg.sleep.expect("sleep rule");
+    fn mark_awake(&self, range: Range<usize>, cur: Buf) {
         let (p, period) = (self.props, self.cfg.period);
         // SAFETY: in this phase each member writes its own bodies' flags; nobody writes cur.
         let l = &*unsafe { self.built.get() }.list;
-        let cur = unsafe { cur.all() };
+        let (aux, stir, cur) = unsafe { (cur.aux.all(), cur.stir.all(), cur.dy.all()) };
         let awake = unsafe { self.awake.part(range.clone()) };
         for (i, a) in range.zip(awake) {
             let me = &cur[i];
-            if !me.asleep {
+            if !aux[i].asleep {
                 *a = true;
                 continue;
             }
             let own = l.nbr[l.start[i]..l.start[i + 1]].iter();
             let others = l.t_owner[l.t_start[i]..l.t_start[i + 1]].iter();
+            // a neighbour that stirs and touches; the flag first, a byte in a small array
             *a = own.chain(others).any(|&j| {
                 let j = j as usize;
-                let o = &cur[j];
-                let moving =
-                    p.driven[j] || o.v[0].powi(2) + o.v[1].powi(2) >= rule.speed * rule.speed;
-                let rs = p.radius[i] + p.radius[j];
-                let dx = nearest(me.x[0] - o.x[0], period);
-                !o.asleep && moving && dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+                stir[j] && {
+                    let o = &cur[j];
+                    let rs = p.radius[i] + p.radius[j];
+                    let dx = nearest(me.x[0] - o.x[0], period);
+                    dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
+                }
             });
         }
     }
@@ -972,6 +1037,7 @@ struct Pass<'a> {
     cfg: &'a Config,
     p: &'a Props,
     cur: &'a [Dyn],
+    aux: &'a [Aux],
     list: &'a NeighbourList,
     /// Per body, whether it takes part in the step (sleeping only).
     awake: &'a [bool],
@@ -980,13 +1046,17 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
-    /// Phase A for body i: the forces of the pairs its row lists (each stored for the
-    /// partner's reaction), its walls and its weight.
+    /// Phase A for body i: the forces of the pairs its row lists (each written at the pair's
+    /// place in `react` for the partner's reaction), its walls and its weight.
+    ///
+    /// # Safety
+    /// No other member reads or writes the places of i's entries in `react` meanwhile.
     #[inline(always)]
-    fn own<const F: bool, const R: bool, const S: bool>(
+    unsafe fn own<const F: bool, const R: bool, const S: bool>(
         &self,
         i: usize,
-        state: &mut [PairState],
+        xi: &mut [f64],
+        react: Raw<Reaction>,
         wall_xi: &mut [f64],
     ) -> Partial {
         let (p, law, dt) = (self.p, &self.cfg.law, self.cfg.dt);
@@ -1000,8 +1070,9 @@ impl Pass<'_> {
             pn: 0.0,
             torque: 0.0,
         };
-        let pairs = &self.list.pair[self.list.start[i]..self.list.start[i + 1]];
-        for (pc, st) in pairs.iter().zip(state.iter_mut()) {
+        let row = self.list.start[i]..self.list.start[i + 1];
+        let (pairs, places) = (&self.list.pair[row.clone()], &self.list.t_pos[row]);
+        for ((pc, &at), xi) in pairs.iter().zip(places).zip(xi.iter_mut()) {
             let j = pc.j as usize;
             if S && !awake_i && !self.awake[j] {
                 continue;
@@ -1010,7 +1081,9 @@ impl Pass<'_> {
             let dx = [nearest(me.x[0] - o.x[0], period), me.x[1] - o.x[1]];
             let d2 = dx[0] * dx[0] + dx[1] * dx[1];
             if d2 >= pc.rs * pc.rs {
-                *st = PairState::default();
+                *xi = 0.0;
+                // SAFETY: per the contract.
+                unsafe { react.set(at as usize, Reaction::default()) };
                 continue;
             }
             let dist = d2.sqrt();
@@ -1020,17 +1093,21 @@ impl Pass<'_> {
                 delta: pc.rs - dist,
                 dv: [me.v[0] - o.v[0], me.v[1] - o.v[1]],
                 spin: if R {
-                    ri * me.w + p.radius[j] * o.w
+                    ri * self.aux[i].w + p.radius[j] * self.aux[j].w
                 } else {
                     0.0
                 },
                 sqrt_meff: pc.sqrt_meff,
             };
-            let hist = if F { Some(&mut st.xi) } else { None };
+            let hist = if F { Some(xi) } else { None };
             let c = contact(law, &kin, hist, dt);
-            st.f = c.f;
-            st.normal = c.normal;
-            st.tangential = c.tangential;
+            let q = Reaction {
+                f: c.f,
+                normal: c.normal,
+                tangential: c.tangential,
+            };
+            // SAFETY: per the contract.
+            unsafe { react.set(at as usize, q) };
             part.f[0] += c.f[0];
             part.f[1] += c.f[1];
             part.pn += c.normal;
@@ -1073,7 +1150,7 @@ impl Pass<'_> {
                 n: wall.normal,
                 delta: ri - d,
                 dv: me.v,
-                spin: if R { ri * me.w } else { 0.0 },
+                spin: if R { ri * self.aux[i].w } else { 0.0 },
                 sqrt_meff: (1.0 / p.inv_mass[i]).sqrt(),
             };
             let hist = if F { Some(&mut wall_xi[w]) } else { None };
@@ -1093,15 +1170,17 @@ impl Pass<'_> {
     fn body<const R: bool, const S: bool>(
         &self,
         i: usize,
-        out: &mut Dyn,
+        (out, out_aux, out_stir): (&mut Dyn, &mut Aux, &mut bool),
         load: &mut Load,
         part: Partial,
-        pf: &[PairState],
+        react: &[Reaction],
     ) -> f64 {
-        let me = self.cur[i];
-        if S && me.asleep {
+        let (me, aux) = (self.cur[i], self.aux[i]);
+        if S && aux.asleep {
             if !self.awake[i] {
                 *out = me;
+                *out_aux = aux;
+                *out_stir = false;
                 load.v_now = [0.0; 2];
                 load.w_now = 0.0;
                 return self.displacement2(i, me.x);
@@ -1116,8 +1195,7 @@ impl Pass<'_> {
         } = part;
         let ri = p.radius[i];
         let l = self.list;
-        for &e in &l.t_entry[l.t_start[i]..l.t_start[i + 1]] {
-            let q = &pf[e as usize];
+        for q in &react[l.t_start[i]..l.t_start[i + 1]] {
             f[0] -= q.f[0];
             f[1] -= q.f[1];
             pn += q.normal;
@@ -1134,8 +1212,8 @@ impl Pass<'_> {
         let mut w = 0.0;
         if R {
             let alpha = torque * p.inv_inertia[i];
-            w = me.w + kick * dt * alpha;
-            load.w_now = me.w + h * alpha;
+            w = aux.w + kick * dt * alpha;
+            load.w_now = aux.w + h * alpha;
         }
         let mut asleep = false;
         if S && !p.driven[i] {
@@ -1155,7 +1233,13 @@ impl Pass<'_> {
         } else {
             [me.x[0] + dt * v[0], me.x[1] + dt * v[1]]
         };
-        *out = Dyn { x, v, w, asleep };
+        *out = Dyn { x, v };
+        if R || S {
+            *out_aux = Aux { w, asleep };
+        }
+        if S {
+            *out_stir = stirs(self.cfg.sleep.as_ref(), p.driven[i], v, asleep);
+        }
         self.displacement2(i, x)
     }
 
