@@ -83,7 +83,23 @@ fn the_quick_set_writes_every_figure_and_the_table() {
             r.figure
         );
     }
-    assert!(readme.contains("see calibrate"));
+    // App. B is a check of its own now (ESPM against the DEM's stresses), with a verdict
+    let app_b = readme
+        .lines()
+        .find(|l| l.starts_with("| B |"))
+        .expect("an App. B row");
+    let verdict = app_b
+        .trim_end_matches('|')
+        .rsplit('|')
+        .next()
+        .unwrap()
+        .trim();
+    assert!(
+        ["reproduced", "partly", "not reproduced"]
+            .iter()
+            .any(|v| verdict.starts_with(v)),
+        "{app_b}"
+    );
     assert!(readme.contains("This invocation: CPU"));
     assert!(out.join("runs.md").exists());
 }

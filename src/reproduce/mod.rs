@@ -53,8 +53,6 @@ pub enum Verdict {
     NotReproduced,
     Partly,
     NotYetRun,
-    /// Checked by another command (named).
-    Elsewhere,
 }
 
 impl Verdict {
@@ -74,7 +72,6 @@ impl Verdict {
             Verdict::NotReproduced => "not reproduced",
             Verdict::Partly => "partly",
             Verdict::NotYetRun => "not yet run",
-            Verdict::Elsewhere => "elsewhere",
         }
     }
 }
