@@ -39,7 +39,28 @@ fn the_maps_and_the_tornado_say_what_they_show() {
         "change of F_y",
         "0.02: ",
         "0.1: ",
+        "0.5: ",
+        "0.7: ",
+        "0.25: ",
     ] {
         assert!(t.contains(label), "tornado lacks {label:?}");
     }
+    // issue 15's robustness knobs are among the moves, and none repeats the base (spar 0.6)
+    let forces: serde_json::Value = serde_json::from_str(&svg("forces.json")).unwrap();
+    let moves: Vec<String> = forces["sensitivity"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| {
+            format!(
+                "{} {}",
+                v["knob"].as_str().unwrap(),
+                v["setting"].as_str().unwrap()
+            )
+        })
+        .collect();
+    for m in ["beta 0.1", "spar 0.5", "spar 0.7", "grid 0.25", "grid 1.0"] {
+        assert!(moves.iter().any(|x| x == m), "{m} not in {moves:?}");
+    }
+    assert!(!moves.iter().any(|x| x == "spar 0.6"), "{moves:?}");
 }

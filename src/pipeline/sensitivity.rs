@@ -1,5 +1,5 @@
 //! How much the force depends on the method's own knobs: the force again with each
-//! open choice of docs/METHOD.md §4 moved one at a time — β 0.02 and 0.1, spar none and 0.9, h = 1.0,
+//! open choice of docs/METHOD.md §4 moved one at a time — β 0.02 and 0.1, spar none, 0.5, 0.7 and 0.9, h = 0.25 and 1.0,
 //! first-order edge differences, a flat free surface — as a table and a tornado chart.
 
 use super::binned::{BinnedRun, Solved};
@@ -54,17 +54,25 @@ fn moves(plan: &Plan) -> Vec<Move> {
             rebin,
         }
     };
-    vec![
+    // The near moves (β 0.1, spar 0.5 and 0.7, h 0.25 and 1) are issue 15's robustness knobs;
+    // β 0.02 and spar none / 0.9 are the far ones. A move that leaves the base as it is goes.
+    let all = vec![
         with("beta", "0.02", &|s, _| s.espm.beta = 0.02),
         with("beta", "0.1", &|s, _| s.espm.beta = 0.1),
         with("spar", "none", &|s, _| s.espm.spar = Spar::None),
+        with("spar", "0.5", &|s, _| s.espm.spar = Spar::Value(0.5)),
+        with("spar", "0.7", &|s, _| s.espm.spar = Spar::Value(0.7)),
         with("spar", "0.9", &|s, _| s.espm.spar = Spar::Value(0.9)),
+        with("grid", "0.25", &|s, _| s.espm.grid = 0.25),
         with("grid", "1.0", &|s, _| s.espm.grid = 1.0),
         with("edge_differences", "first order", &|_, c| {
             c.edge = EdgeOrder::First
         }),
         with("free_surface", "flat at H", &|_, c| c.flat_surface = true),
-    ]
+    ];
+    all.into_iter()
+        .filter(|m| m.scene.espm != plan.scene.espm || m.choices != plan.choices)
+        .collect()
 }
 
 /// 100 (v − base)/base: positive when the component grows in the base's direction.
