@@ -90,9 +90,9 @@ impl ForceComponents {
     }
 
     /// The face's friction angle δ = atan(F_T / −F_N), degrees (positive when the grains drag
-    /// the plough up its face).
+    /// the plough up its face; see [`delta_deg`]).
     pub fn delta_deg(&self) -> f64 {
-        (self.f_t / -self.f_n).atan().to_degrees()
+        delta_deg(self.f_n, self.f_t)
     }
 
     /// Each component × `w` (per unit width to the plough's total).
@@ -315,11 +315,21 @@ impl SideForce {
         })
     }
 
-    /// δ = atan(F_T / −F_N) in degrees: the angle of the force from the face's inward normal
-    /// (the grains press on the face, F_N < 0).
+    /// δ = atan(F_T / −F_N) in degrees ([`delta_deg`]).
     pub fn delta_deg(&self) -> f64 {
-        self.f_t.atan2(-self.f_n).to_degrees()
+        delta_deg(self.f_n, self.f_t)
     }
+}
+
+/// δ = atan(F_T / −F_N) in degrees: the angle of a force on the face from its inward normal
+/// (the grains press on the face, F_N < 0), taken with atan2 so that a face pulled outward
+/// (F_N > 0) reads beyond ±90° rather than as a small angle. NaN for no force at all (a side
+/// of the blade no grain touched), whose angle is undefined.
+pub fn delta_deg(f_n: f64, f_t: f64) -> f64 {
+    if f_n == 0.0 && f_t == 0.0 {
+        return f64::NAN;
+    }
+    f_t.atan2(-f_n).to_degrees()
 }
 
 /// The settings that produced a force, as `forces.json` records them.
@@ -370,6 +380,21 @@ pub(crate) fn non_finite(v: &serde_json::Value, at: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn delta_is_atan_of_ft_over_minus_fn_and_beyond_90_degrees_for_a_pulled_face() {
+        assert!((delta_deg(-2.0, 1.0) - 0.5f64.atan().to_degrees()).abs() < 1e-12);
+        assert!((delta_deg(-2.0, -1.0) + 0.5f64.atan().to_degrees()).abs() < 1e-12);
+        assert!(delta_deg(2.0, 1.0) > 90.0);
+        assert!(delta_deg(0.0, -0.0).is_nan(), "no force, no angle");
+        let c = ForceComponents {
+            fx: 0.0,
+            fy: 0.0,
+            f_n: -3.0,
+            f_t: 3.0,
+        };
+        assert!((c.delta_deg() - 45.0).abs() < 1e-12);
+    }
 
     #[test]
     fn trapezoid_is_exact_for_a_linear_traction_to_zero() {
