@@ -83,7 +83,8 @@ pub struct Args {
     #[arg(long, value_name = "Y", allow_hyphen_values = true, value_parser = super::values::finite)]
     pub profile_y: Option<f64>,
     /// Also compute the force with each open choice moved one at a time (β 0.02/0.1, spar
-    /// none/0.9, h 1.0, first-order edges, flat surface): a table in forces.json and a tornado.
+    /// none/0.5/0.7/0.9, h 0.25/1.0, first-order edges, flat surface): a table in forces.json
+    /// and a tornado.
     #[arg(long)]
     pub sensitivity: bool,
     /// Also write field maps (V, D, |D| with the yield boundary, pressure, dilatation).
