@@ -128,27 +128,96 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
             },
         });
     }
-    let v_star = (2.0 * ctx.base.gravity * ctx.base.plough.depth).sqrt();
-    let below = ctx.lists.speeds.iter().filter(|&&v| v < v_star).count();
-    rows.push(Row {
-        figure: "17".into(),
-        statement: "the forces' slope changes near v_c = √(2gh) ≈ 5 (§6.1.1)".into(),
-        ours: format!(
-            "√(2gH) = {}; {} of the speeds run lie below it",
-            num(v_star),
-            below
-        ),
-        how: "slopes below and above √(2gH) in fig17/mu*/sweep.md".into(),
-        verdict: if below >= 2 {
-            Verdict::Partly
-        } else {
-            Verdict::NotYetRun
-        },
-        reason: "needs at least two speeds below √(2gH) (v_c ≤ 2: 5x the steps of v_c = 10 each; \
-                 cost in the runs table)"
-            .into(),
-    });
+    for &m in &ctx.lists.materials {
+        let s = sweep_of(ctx, m)?;
+        rows.push(slope_row(m.0, &s));
+    }
     Ok(rows)
+}
+
+/// How much steeper |F| must rise above √(2gH) than below it for "forces increase sharply
+/// from this point onwards" (§6.1.1), set before the runs: a slope ratio of at least 2.
+const SHARPER: f64 = 2.0;
+
+/// Slope of |F_x| (component 0) or |F_y| (1) against v_c below and at-or-above `v_star`,
+/// for ESPM (`dem = false`) or the DEM, and their ratio (above / below).
+fn slope_ratio(f: &[SpeedForces], v_star: f64, dem: bool, c: usize) -> Option<(f64, f64, f64)> {
+    let pts: Vec<(f64, f64)> = f
+        .iter()
+        .filter_map(|(v, e, d)| {
+            if dem { d.map(|d| d[c]) } else { Some(e[c]) }.map(|y| (*v, y.abs()))
+        })
+        .collect();
+    match crate::studies::sweep::slope_change(&pts, v_star) {
+        (Some(lo), Some(hi)) => Some((lo, hi, hi / lo)),
+        _ => None,
+    }
+}
+
+/// Fig. 17's knee (§6.1.1): the slopes of |F_x| and |F_y| against v_c below and above
+/// √(2gH), DEM and ESPM. Reproduced when |F_x| rises at least [`SHARPER`] times as steeply
+/// above as below in both; partly when in one.
+fn slope_row(mu: f64, s: &Sweep) -> Row {
+    let f = forces(s);
+    let v_star = s.v_star;
+    let below = f.iter().filter(|r| r.0 <= v_star).count();
+    let above = f.iter().filter(|r| r.0 >= v_star).count();
+    let name = ["F_x", "F_y"];
+    let mut parts = vec![format!("√(2gH) = {}", num(v_star))];
+    let mut sharp = Vec::new();
+    for (who, dem) in [("DEM", true), ("ESPM", false)] {
+        for (c, n) in name.iter().enumerate() {
+            match slope_ratio(&f, v_star, dem, c) {
+                Some((lo, hi, r)) => {
+                    parts.push(format!(
+                        "{who} |{n}|: slope {} below, {} above, ratio {}",
+                        num(lo),
+                        num(hi),
+                        num(r)
+                    ));
+                    if c == 0 {
+                        sharp.push(r >= SHARPER);
+                    }
+                }
+                None => parts.push(format!("{who} |{n}|: too few speeds")),
+            }
+        }
+    }
+    let measured = below >= 2 && above >= 2 && sharp.len() == 2;
+    let n_sharp = sharp.iter().filter(|&&b| b).count();
+    let verdict = if !measured {
+        Verdict::NotYetRun
+    } else {
+        Verdict::of(n_sharp == 2, n_sharp == 1)
+    };
+    let speeds: Vec<String> = f.iter().map(|r| short(r.0)).collect();
+    Row {
+        figure: "17".into(),
+        statement: "the forces' slope changes near v_c = √(2gh) ≈ 5: they increase sharply from \
+                    there on, in the DEM and ESPM alike (§6.1.1)"
+            .into(),
+        ours: parts.join("; "),
+        how: format!(
+            "least-squares slopes of |F| against v_c over v_c ≤ √(2gH) and v_c ≥ √(2gH) \
+             (H = plough depth; the paper's h ≈ 15, the bed, gives 5.5), v_c = {}, μ = {}; \
+             a ratio above/below ≥ {SHARPER} in |F_x| = sharper, set before the runs; \
+             fig17/mu{}/sweep.md",
+            speeds.join(", "),
+            short(mu),
+            short(mu),
+        ),
+        verdict: verdict.clone(),
+        reason: match verdict {
+            Verdict::NotYetRun => format!(
+                "needs at least two speeds on each side of √(2gH); {below} below, {above} above \
+                 (v_c ≤ 2: 5x the steps of v_c = 10 each; cost in the runs table)"
+            ),
+            Verdict::Reproduced => String::new(),
+            _ => format!(
+                "|F_x| rises at least {SHARPER}x as steeply above √(2gH) in {n_sharp} of DEM and ESPM"
+            ),
+        },
+    }
 }
 
 /// Runs Fig. 19.

@@ -62,7 +62,8 @@ impl Lists {
                 mu_fig7_12: 0.3,
                 materials: vec![(0.3, 30.0)],
                 beta: vec![0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2],
-                speeds: vec![5.0, 10.0],
+                // Two speeds either side of √(2gH) = 4.47 for §6.1.1's change of slope.
+                speeds: vec![2.0, 3.0, 5.0, 10.0],
                 phi: vec![20.0, 25.0, 30.0, 35.0],
             }
         }
@@ -85,7 +86,7 @@ impl Lists {
             }
             "7" => "μ = 0.3 here, not the paper's 0.5, to share the μ = 0.3 runs",
             "17" | "19" => {
-                "μ = 0.07 with φ = 21.3° (steel: its own settled bed and runs), and v_c below 5"
+                "μ = 0.07 with φ = 21.3° (steel: its own settled bed and runs), and v_c below 2"
             }
             _ => return None,
         })
