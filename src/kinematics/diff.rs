@@ -6,10 +6,13 @@
 //! (`None`). [`EdgeOrder::First`] replaces the 3-point edge formula by the 2-point one (a named
 //! option for sensitivity studies, never the default).
 //!
-//! With a [`NoSlipFace`], a node whose neighbour toward the plough's face lies behind it takes
-//! the face as its edge: the velocity is zero there, at the face's distance d ∈ (0, h] from the
-//! node, and the one-sided difference runs through that point (three points, unequally spaced;
-//! two for [`EdgeOrder::First`] or where the node has no other neighbour). This brings the
+//! With a [`NoSlipFace`], a node whose neighbours toward the plough's face are all masked up
+//! to the face takes the face as its edge: the velocity is zero there, at the face's distance
+//! d from the node along the axis, and the one-sided difference runs through that point (three
+//! points, unequally spaced; two for [`EdgeOrder::First`] or where the node has no other
+//! neighbour). d may exceed the step h, up to the face's reach ([`NoSlipFace::new`]): grain
+//! centres never come nearer the face than a grain radius and the plough's disc radius, so on a
+//! fine grid the first node holding grains lies more than one step from it. This brings the
 //! jump from the grains sliding on the face to the plough, at rest in its own frame, into D
 //! (docs/METHOD.md §4.10, the option `no-slip face`).
 
@@ -31,51 +34,73 @@ pub enum EdgeOrder {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoSlipFace {
     cot: f64,
+    reach: f64,
 }
 
 impl NoSlipFace {
-    /// The face at α degrees to the horizontal, α in (0, 90].
-    pub fn new(alpha_deg: f64) -> NoSlipFace {
+    /// The face at α degrees to the horizontal, α in (0, 90]. `reach` (length) is the farthest
+    /// a node may lie from the face, along X or Y, and still take it as its edge when every
+    /// node between them is masked; never less than one step h. The pipeline passes the large
+    /// grains' diameter: the gap that the grains touching the face leave between their centres
+    /// and the face's line (a grain radius plus the disc radius, d_large / 4 in the built-in
+    /// DEM) plus half a cell.
+    pub fn new(alpha_deg: f64, reach: f64) -> NoSlipFace {
         let cot = 1.0 / alpha_deg.to_radians().tan();
         NoSlipFace {
             cot: if alpha_deg >= 90.0 { 0.0 } else { cot },
+            reach,
         }
     }
 
-    /// The distance from node (x, y) back along −X to the face, when it is in (0, h].
+    /// The distance from node (x, y) back along −X to the face, when it is in (0, reach].
     fn gap_x(&self, x: f64, y: f64, h: f64) -> Option<f64> {
         (y > 0.0)
             .then_some(x + y * self.cot)
-            .filter(|&d| within(d, h))
+            .filter(|&d| within(d, h.max(self.reach)))
     }
 
-    /// The distance from node (x, y) down along −Y to the face, when it is in (0, h].
+    /// The distance from node (x, y) down along −Y to the face, when it is in (0, reach].
     fn gap_y(&self, x: f64, y: f64, h: f64) -> Option<f64> {
         (x < 0.0 && self.cot > 0.0)
             .then_some(y + x / self.cot)
-            .filter(|&d| within(d, h))
+            .filter(|&d| within(d, h.max(self.reach)))
     }
-}
 
-impl NoSlipFace {
-    /// True when node `k` takes the face as its edge along X or Y: the face is within one step
-    /// of it and its neighbour on that side is masked.
+    /// The face's distance from node (ix, iy) along −X, when the node takes it as its edge
+    /// there: within reach, with every node between them masked.
+    fn edge_x(&self, grid: &Grid, valid: &[bool], ix: usize, iy: usize) -> Option<f64> {
+        let d = self.gap_x(grid.x(ix), grid.y(iy), grid.h)?;
+        let between = |m: usize| ix.checked_sub(m).map(|i| grid.index(i, iy));
+        clear(valid, d, grid.h, between).then_some(d)
+    }
+
+    /// As [`edge_x`](Self::edge_x), along −Y.
+    fn edge_y(&self, grid: &Grid, valid: &[bool], ix: usize, iy: usize) -> Option<f64> {
+        let d = self.gap_y(grid.x(ix), grid.y(iy), grid.h)?;
+        let between = |m: usize| iy.checked_sub(m).map(|j| grid.index(ix, j));
+        clear(valid, d, grid.h, between).then_some(d)
+    }
+
+    /// True when node `k` takes the face as its edge along X or Y.
     pub fn is_edge_of(&self, grid: &Grid, valid: &[bool], k: usize) -> bool {
         let (ix, iy) = grid.coords(k);
-        let (x, y, h) = (grid.x(ix), grid.y(iy), grid.h);
-        let masked = |i: Option<usize>, j: Option<usize>| match (i, j) {
-            (Some(i), Some(j)) => !valid[grid.index(i, j)],
-            _ => true,
-        };
         valid[k]
-            && ((self.gap_x(x, y, h).is_some() && masked(ix.checked_sub(1), Some(iy)))
-                || (self.gap_y(x, y, h).is_some() && masked(Some(ix), iy.checked_sub(1))))
+            && (self.edge_x(grid, valid, ix, iy).is_some()
+                || self.edge_y(grid, valid, ix, iy).is_some())
     }
 }
 
-/// True when a gap d lies in (0, h], with a relative slack of 1e-9 for nodes on the face.
-fn within(d: f64, h: f64) -> bool {
-    d > 1e-9 * h && d <= h * (1.0 + 1e-9)
+/// True when every node `node(m)`, m = 1, 2, … steps back from a node, that lies nearer than
+/// the face at distance `d` is masked (or off the grid).
+fn clear(valid: &[bool], d: f64, h: f64, node: impl Fn(usize) -> Option<usize>) -> bool {
+    (1..)
+        .take_while(|&m| (m as f64) * h < d * (1.0 - 1e-9))
+        .all(|m| node(m).is_none_or(|k| !valid[k]))
+}
+
+/// True when a gap d lies in (0, reach], with a relative slack of 1e-9 for nodes on the face.
+fn within(d: f64, reach: f64) -> bool {
+    d > 1e-9 * reach && d <= reach * (1.0 + 1e-9)
 }
 
 /// The derivative at a node of value `c` whose low-side neighbour is behind a zero-valued
@@ -137,7 +162,7 @@ fn edge_derivative(
 }
 
 /// ∂f/∂X and ∂f/∂Y of a node field; `None` where the node is invalid or has no neighbour
-/// along that axis (nor, with `wall`, the face within one step).
+/// along that axis (nor, with `wall`, the face as its edge).
 pub fn gradient(
     grid: &Grid,
     f: &[f64],
@@ -151,7 +176,7 @@ pub fn gradient(
     for iy in 0..ny {
         let row = iy * nx..(iy + 1) * nx;
         for ix in 0..nx {
-            let gap = wall.and_then(|w| w.gap_x(grid.x(ix), grid.y(iy), grid.h));
+            let gap = wall.and_then(|w| w.edge_x(grid, valid, ix, iy));
             dx[iy * nx + ix] =
                 line_derivative(&f[row.clone()], &valid[row.clone()], ix, grid.h, order, gap);
         }
@@ -164,7 +189,7 @@ pub fn gradient(
             col_ok[iy] = valid[iy * nx + ix];
         }
         for iy in 0..ny {
-            let gap = wall.and_then(|w| w.gap_y(grid.x(ix), grid.y(iy), grid.h));
+            let gap = wall.and_then(|w| w.edge_y(grid, valid, ix, iy));
             dy[iy * nx + ix] = line_derivative(&col, &col_ok, iy, grid.h, order, gap);
         }
     }
@@ -247,7 +272,7 @@ mod tests {
             f[k] = f_at(x, y);
             ok[k] = y <= 0.0 || s(x, y) >= 0.0;
         }
-        let wall = NoSlipFace::new(alpha);
+        let wall = NoSlipFace::new(alpha, 0.0);
         let (dx, dy) = gradient(&g, &f, &ok, order, Some(wall));
         let (mut err, mut next_to_face) = (0f64, 0);
         for k in 0..g.len() {
@@ -295,17 +320,67 @@ mod tests {
         // 0, 1, 2.
         let f = [7.0, 0.0, 1.0, 5.0, 3.0];
         let ok = [false, true, true, true, true];
-        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, Some(NoSlipFace::new(45.0)));
+        let (dx, _) = gradient(
+            &g,
+            &f,
+            &ok,
+            EdgeOrder::Second,
+            Some(NoSlipFace::new(45.0, 0.0)),
+        );
         // X = −1 sits on the face (gap 0): its own one-sided difference; X = 0 is central.
         assert_eq!(dx[1], Some((-3.0 * 0.0 + 4.0 * 1.0 - 5.0) / 2.0));
         assert_eq!(dx[2], Some((5.0 - 0.0) / 2.0));
         let ok = [false, false, true, true, true];
-        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, Some(NoSlipFace::new(45.0)));
+        let (dx, _) = gradient(
+            &g,
+            &f,
+            &ok,
+            EdgeOrder::Second,
+            Some(NoSlipFace::new(45.0, 0.0)),
+        );
         // X = 0 is one step from the face, its neighbour masked: through (−1, 0), (0, 1), (1, 5)
         // (d = h: 0 · 1 + 5 · 1/2), not the one-sided (−3 · 1 + 4 · 5 − 3)/2 = 7 within the grains.
         assert!((dx[2].unwrap() - 2.5).abs() < 1e-12, "{:?}", dx[2]);
         let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, None);
         assert_eq!(dx[2], Some(7.0));
+    }
+
+    /// On a grid finer than the gap the grains leave at the face, the face stays the edge of
+    /// the first node that holds grains, up to the reach, and the difference through it is
+    /// exact for a quadratic; a valid node between them, or a face beyond the reach, is not.
+    #[test]
+    fn the_face_reaches_past_one_step_over_masked_nodes() {
+        let g = Grid {
+            h: 0.25,
+            i0: 0,
+            j0: 4,
+            nx: 12,
+            ny: 1,
+        };
+        // Row Y = 1 at α = 90°: the face is X = 0 (ix = 0); f vanishes there.
+        let f: Vec<f64> = (0..12).map(|i| g.x(i) * (2.0 - g.x(i))).collect();
+        let wall = NoSlipFace::new(90.0, 0.67);
+        let mut ok = vec![true; 12];
+        // Masked up to X = 0.5: the first node with grains, X = 0.75, is beyond the reach and
+        // keeps its own one-sided difference.
+        ok[..=2].fill(false);
+        assert!(!wall.is_edge_of(&g, &ok, 3));
+        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, Some(wall));
+        assert_eq!(dx[3], Some((-3.0 * f[3] + 4.0 * f[4] - f[5]) / 0.5));
+        // Masked up to X = 0.25: X = 0.5, two steps from the face, takes it as its edge.
+        ok[2] = true;
+        assert!(wall.is_edge_of(&g, &ok, 2));
+        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, Some(wall));
+        assert!(
+            (dx[2].unwrap() - (2.0 - 2.0 * 0.5)).abs() < 1e-12,
+            "{:?}",
+            dx[2]
+        );
+        // A valid node between them is the edge instead; without the reach only one step counts.
+        ok[1] = true;
+        assert!(!wall.is_edge_of(&g, &ok, 2) && wall.is_edge_of(&g, &ok, 1));
+        ok[1] = false;
+        assert!(!NoSlipFace::new(90.0, 0.0).is_edge_of(&g, &ok, 2));
     }
 
     #[test]

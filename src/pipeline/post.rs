@@ -103,12 +103,13 @@ fn full_column_x(grid: &Grid, w: &Window) -> f64 {
 }
 
 /// The face as a no-slip edge of the velocity differences, when the scene's method asks for it
-/// (docs/METHOD.md §4.10, `no-slip-face`).
+/// (docs/METHOD.md §4.10, `no-slip-face`), reaching one large grain diameter from the face
+/// (the gap the grains touching it leave, [`NoSlipFace::new`]).
 pub fn face_wall(scene: &Scene) -> Option<NoSlipFace> {
     scene
         .espm
         .uses(MethodOption::NoSlipFace)
-        .then(|| NoSlipFace::new(scene.plough.angle_deg))
+        .then(|| NoSlipFace::new(scene.plough.angle_deg, scene.large_diameter()))
 }
 
 /// Smoothing, kinematics and kinetics of every window.
