@@ -9,6 +9,7 @@ and the same with `--spar 0.5`, `--spar 0.7` and `--grid 0.25` (the knobs `--sen
 not move), each into OUTROOT/NAME-CONFIG-TAG, and prints a markdown row per CONFIG: F_x, F_y,
 δ = atan(F_T/-F_N), |D|_max, the step-doubling error, and each knob's change of F_x/F_y in %
 from the CONFIG's own base run. The first line gives the direct DEM force and its δ.
+The environment's ESPM_ARGS (split on spaces) is added to every run, e.g. `--phi 21.52`.
 """
 import json
 import math
@@ -31,7 +32,9 @@ def config_args(config):
 
 
 def run(espm_post, dumps, out, args):
-    r = subprocess.run([espm_post, dumps, "-o", out] + args, capture_output=True, text=True)
+    extra = os.environ.get("ESPM_ARGS", "").split()
+    r = subprocess.run([espm_post, dumps, "-o", out] + args + extra, capture_output=True,
+                       text=True)
     if r.returncode != 0:
         lines = r.stderr.strip().splitlines()
         return None, lines[-1] if lines else f"exit {r.returncode}"

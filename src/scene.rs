@@ -110,6 +110,10 @@ pub enum MethodOption {
     /// Smoothing of a fixed physical width: all knots and λ per unit length, with spar read at
     /// the paper's grid, so that the width depends on neither h nor the row's extent.
     PhysicalSmoothing,
+    /// The face's shear from Coulomb friction on the plough: σ_nt = min(k/√2, μ_w) p at the
+    /// face, μ_w the grains' friction (`grains.friction`, the grain–plough friction of the
+    /// built-in DEM and the decks), along the grains' slip.
+    WallFriction,
 }
 
 impl MethodOption {
@@ -121,6 +125,7 @@ impl MethodOption {
             MethodOption::OuterContour => "outer-contour",
             MethodOption::SmoothDirection => "smooth-direction",
             MethodOption::PhysicalSmoothing => "physical-smoothing",
+            MethodOption::WallFriction => "wall-friction",
         }
     }
 }

@@ -119,6 +119,31 @@ fn hydrostatic_rigid_translation_gives_the_lithostatic_force() {
     }
 }
 
+/// With `wall-friction` the hydrostatic face carries F_T = μ F_N's magnitude along the grains'
+/// slip up the face, μ = μ_w below k/√2 and k/√2 above it; F_N stays lithostatic.
+#[test]
+fn wall_friction_on_a_hydrostatic_face_is_coulomb_capped_by_the_rheology() {
+    let alpha = 50.0;
+    let g = grid(0.5, alpha, 10.0, 20.0);
+    let kin = kinematics(g, alpha, translation(10.0));
+    let face = Face::new(alpha);
+    let f_n = -1.3 * 100.0 / (2.0 * face.sin);
+    let k = k_of_phi(25.0);
+    for (mu_w, mu) in [(0.2, 0.2), (0.9, k / 2f64.sqrt())] {
+        let mut s = scene(alpha, 25.0, 0.05, Some(1.3));
+        s.grains.friction = mu_w;
+        s.espm.options = vec![MethodOption::WallFriction];
+        let f = run_flat(&kin, &s, 10.0).unwrap().force.per_width;
+        assert!(rel(f.f_n, f_n) < 1e-6, "F_N {} vs {f_n}", f.f_n);
+        assert!(
+            rel(f.f_t, -mu * f_n) < 1e-6,
+            "mu_w {mu_w}: F_T {} vs {}",
+            f.f_t,
+            -mu * f_n
+        );
+    }
+}
+
 #[test]
 fn hydrostatic_simple_shear_at_zero_friction_gives_the_lithostatic_force() {
     let alpha = 50.0;

@@ -121,37 +121,99 @@ pub struct PloughForce {
     pub face_traction: Vec<(f64, [f64; 2])>,
 }
 
-/// σ extrapolated to the face in row `iy` (docs/METHOD.md §4.9); `None` when the row has no valid
-/// node within 2h of the face.
-fn face_stress(
+/// The values `at(k)` of row `iy`'s nodes extrapolated to the face as σ is (docs/METHOD.md
+/// §4.9), and the row's first node; `None` when the row has no valid node within 2h of the
+/// face.
+fn at_face<const N: usize>(
     kin: &Kinematics,
     face: &Face,
     region: &YieldRegion,
-    stress: &StressField,
     iy: usize,
-) -> Option<Stress> {
+    at: impl Fn(usize) -> [f64; N],
+) -> Option<([f64; N], usize)> {
     let g = &kin.grid;
     let RowStart::Node { ix } = region.start[iy] else {
         return None;
     };
     let k1 = g.index(ix, iy);
-    let s1 = stress.at(k1);
+    let s1 = at(k1);
     let second = (ix + 1..g.nx).find(|&i| kin.valid[g.index(i, iy)]);
     let Some(i2) = second.filter(|&i| region.flowing[g.index(i, iy)] == region.flowing[k1]) else {
-        return Some(s1);
+        return Some((s1, k1));
     };
-    let s2 = stress.at(g.index(i2, iy));
+    let s2 = at(g.index(i2, iy));
     let (x1, x2) = (g.x(ix), g.x(i2));
     let w = (face.x_p(g.y(iy)) - x1) / (x2 - x1);
-    Some(std::array::from_fn(|c| s1[c] + w * (s2[c] - s1[c])))
+    Some((std::array::from_fn(|c| s1[c] + w * (s2[c] - s1[c])), k1))
 }
 
-/// F = ∫ σ·n̂ dY / sin α over 0 ≤ Y ≤ Y_top by the trapezoid rule (docs/METHOD.md §4.9).
+/// The face's shear from Coulomb friction on the plough (the option `wall-friction`,
+/// docs/METHOD.md §4.10): σ_nt = μ p at the face, μ = min(k/√2, μ_w), acting along the grains'
+/// slip, in place of σ_nt = k p D̂_nt. The normal traction stays the rheology's.
+#[derive(Debug, Clone, Copy)]
+pub struct WallFriction<'a> {
+    /// μ = min(k/√2, μ_w).
+    pub mu: f64,
+    /// p per node, extrapolated to the face as σ is.
+    pub p: &'a [f64],
+}
+
+impl<'a> WallFriction<'a> {
+    /// The closure for the grains' friction on the plough μ_w, capped at the most shear ratio
+    /// σ_nt / p the rheology carries, k/√2 (D̂ a pure shear on the face's axes, eq. 5.1).
+    pub fn new(k: f64, mu_w: f64, p: &'a [f64]) -> WallFriction<'a> {
+        WallFriction {
+            mu: mu_w.min(k / std::f64::consts::SQRT_2),
+            p,
+        }
+    }
+
+    /// The traction `t` with its tangential part replaced by μ p along `slip`'s sign (the
+    /// grains' velocity along t̂ in the plough's frame: the friction drags the plough their
+    /// way); no shear where they do not slip.
+    pub fn traction(&self, face: &Face, t: [f64; 2], p: f64, slip: f64) -> [f64; 2] {
+        let (n, tt) = (face.normal(), face.tangent());
+        let t_n = t[0] * n[0] + t[1] * n[1];
+        let t_t = if slip == 0.0 {
+            0.0
+        } else {
+            self.mu * p * slip.signum()
+        };
+        [t_n * n[0] + t_t * tt[0], t_n * n[1] + t_t * tt[1]]
+    }
+}
+
+/// The traction σ·n̂ at the face in row `iy`: σ extrapolated to the face (docs/METHOD.md §4.9),
+/// its shear from `wall` when given.
+fn row_traction(
+    kin: &Kinematics,
+    face: &Face,
+    region: &YieldRegion,
+    stress: &StressField,
+    wall: Option<&WallFriction>,
+    iy: usize,
+) -> Option<[f64; 2]> {
+    let Some(w) = wall else {
+        let (s, _) = at_face(kin, face, region, iy, |k| stress.at(k))?;
+        return Some(face.traction(s));
+    };
+    let ([sxx, sxy, syy, p], k1) = at_face(kin, face, region, iy, |k| {
+        let [a, b, c] = stress.at(k);
+        [a, b, c, w.p[k]]
+    })?;
+    let tt = face.tangent();
+    let slip = kin.vx[k1] * tt[0] + kin.vy[k1] * tt[1];
+    Some(w.traction(face, face.traction([sxx, sxy, syy]), p, slip))
+}
+
+/// F = ∫ σ·n̂ dY / sin α over 0 ≤ Y ≤ Y_top by the trapezoid rule (docs/METHOD.md §4.9), the
+/// face's shear from `wall` when given.
 pub fn face_force(
     kin: &Kinematics,
     face: &Face,
     region: &YieldRegion,
     stress: &StressField,
+    wall: Option<&WallFriction>,
     y_top: f64,
     width: f64,
 ) -> Result<(PloughForce, Vec<String>), KineticsError> {
@@ -164,8 +226,8 @@ pub fn face_force(
         if y < -tol || y >= y_top - tol {
             continue;
         }
-        if let Some(s) = face_stress(kin, face, region, stress, iy) {
-            points.push((y, face.traction(s)));
+        if let Some(t) = row_traction(kin, face, region, stress, wall, iy) {
+            points.push((y, t));
         }
     }
     if y_top <= tol {
@@ -407,6 +469,26 @@ mod tests {
         let f = trapezoid(&pts, 2.0);
         assert!((f[0] - 2.0).abs() < 1e-14 && (f[1] + 2.0).abs() < 1e-14);
         assert_eq!(trapezoid(&[], 2.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn wall_friction_replaces_the_shear_along_the_slip_and_keeps_the_normal_traction() {
+        let face = Face::new(50.0);
+        let k = 1.0;
+        let w = WallFriction::new(k, 0.3, &[]);
+        assert_eq!(w.mu, 0.3);
+        assert!((WallFriction::new(k, 2.0, &[]).mu - k / 2f64.sqrt()).abs() < 1e-15);
+        let t = [-3.0, 1.0];
+        let before = ForceComponents::from_vector(&face, t);
+        for (slip, sign) in [(0.7, 1.0), (-0.2, -1.0), (0.0, 0.0)] {
+            let after = ForceComponents::from_vector(&face, w.traction(&face, t, 5.0, slip));
+            assert!((after.f_n - before.f_n).abs() < 1e-14);
+            assert!(
+                (after.f_t - sign * 0.3 * 5.0).abs() < 1e-14,
+                "{slip}: {}",
+                after.f_t
+            );
+        }
     }
 
     #[test]

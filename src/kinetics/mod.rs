@@ -295,7 +295,19 @@ pub fn solve_with(
             rheology::phi_tensile_deg()
         ));
     }
-    let (force, w) = force::face_force(kin, &face, &region, &stress, y_top, scene.plough.width)?;
+    let wall = scene
+        .espm
+        .uses(MethodOption::WallFriction)
+        .then(|| force::WallFriction::new(rheology.k(), scene.grains.friction, &p.p));
+    let (force, w) = force::face_force(
+        kin,
+        &face,
+        &region,
+        &stress,
+        wall.as_ref(),
+        y_top,
+        scene.plough.width,
+    )?;
     warnings.extend(w);
     let yield_boundary = (0..kin.grid.ny).map(|iy| region.x_b(kin, iy)).collect();
     Ok(KineticsResult {
