@@ -17,7 +17,6 @@ use super::{Ctx, Row, Verdict, num};
 use crate::kinetics::rheology::phi_tensile_deg;
 use crate::plot::{Labels, Series, lines};
 use crate::studies::post;
-use crate::studies::psi::PsiVariant;
 use crate::studies::short;
 use crate::studies::sweep::{Sweep, SweepPlan, sweep};
 use crate::studies::table::{Cell, Table};
@@ -49,17 +48,33 @@ pub fn sweep_of(ctx: &Ctx, (mu, phi): (f64, f64)) -> anyhow::Result<Rc<Sweep>> {
     Ok(s)
 }
 
-/// v_c, ESPM (F_x, F_y) and the DEM's, at one speed.
-type SpeedForces = (f64, [f64; 2], Option<[f64; 2]>);
+/// v_c, ESPM (F_x, F_y) and the DEM's, at one speed; ESPM's `None` where its kinetics were
+/// refused.
+type SpeedForces = (f64, Option<[f64; 2]>, Option<[f64; 2]>);
+
+/// v_c, ESPM (F_x, F_y) and the DEM's, at a speed with both.
+type BothForces = (f64, [f64; 2], [f64; 2]);
 
 /// ESPM and DEM (F_x, F_y) per speed of a sweep's plain run.
 fn forces(s: &Sweep) -> Vec<SpeedForces> {
     s.rows
         .iter()
         .map(|r| {
-            let f = PsiVariant::base_forces(&r.variants);
-            (r.speed, f.espm.vector(), f.dem.map(|d| d.vector()))
+            (
+                r.speed,
+                r.espm().map(|f| f.vector()),
+                r.dem.map(|d| d.vector()),
+            )
         })
+        .collect()
+}
+
+/// The speeds of `s` where the kinetics refused the scene's φ, each with the reason.
+fn refused(s: &Sweep) -> Vec<String> {
+    s.rows
+        .iter()
+        .filter(|r| r.espm().is_none())
+        .flat_map(|r| r.variants.iter().take(1).flat_map(|v| v.warnings.clone()))
         .collect()
 }
 
@@ -68,30 +83,41 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
     let mut rows = Vec::new();
     for &m in &ctx.lists.materials {
         let s = sweep_of(ctx, m)?;
-        let f = forces(&s);
-        let ratios: Vec<String> = f
+        let all = forces(&s);
+        let ratios: Vec<String> = all
             .iter()
-            .map(|(v, e, d)| match d {
-                Some(d) => format!(
+            .map(|(v, e, d)| match (e, d) {
+                (Some(e), Some(d)) => format!(
                     "v_c {}: ESPM/DEM F_x {}, F_y {}",
                     short(*v),
                     num(e[0] / d[0]),
                     num(e[1] / d[1])
                 ),
-                None => format!("v_c {}: no DEM force", short(*v)),
+                (None, _) => format!("v_c {}: no ESPM force (kinetics refused)", short(*v)),
+                (_, None) => format!("v_c {}: no DEM force", short(*v)),
             })
             .collect();
-        let same_sign = f.iter().all(|(_, e, d)| {
-            d.is_some_and(|d| e[0].signum() == d[0].signum() && e[1].signum() == d[1].signum())
-        });
-        let grows = |pick: &dyn Fn(&SpeedForces) -> f64| {
+        // The criteria are judged on the speeds with both forces; a refused speed caps the
+        // verdict at partly.
+        let f: Vec<BothForces> = all
+            .iter()
+            .filter_map(|(v, e, d)| Some((*v, (*e)?, (*d)?)))
+            .collect();
+        let same_sign = f
+            .iter()
+            .all(|(_, e, d)| e[0].signum() == d[0].signum() && e[1].signum() == d[1].signum());
+        let grows = |pick: &dyn Fn(&BothForces) -> f64| {
             f.windows(2).all(|w| pick(&w[1]).abs() >= pick(&w[0]).abs())
         };
-        let trend = grows(&|r| r.1[0]) == grows(&|r| r.2.map_or(f64::NAN, |d| d[0]));
-        let within = f.iter().all(|(_, e, d)| {
-            d.is_some_and(|d| (0..2).all(|c| (0.5..=2.0).contains(&(e[c] / d[c]))))
-        });
-        let verdict = Verdict::of(same_sign && trend && within, same_sign && trend);
+        let trend = f.len() >= 2 && grows(&|r| r.1[0]) == grows(&|r| r.2[0]);
+        let within = f
+            .iter()
+            .all(|(_, e, d)| (0..2).all(|c| (0.5..=2.0).contains(&(e[c] / d[c]))));
+        let refusals = refused(&s);
+        let verdict = Verdict::of(
+            same_sign && trend && within && refusals.is_empty(),
+            same_sign && trend,
+        );
         rows.push(Row {
             figure: "17".into(),
             statement: format!(
@@ -117,14 +143,26 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
                 short(m.0)
             ),
             verdict: verdict.clone(),
-            reason: match verdict {
-                Verdict::Reproduced => String::new(),
-                Verdict::Partly => {
-                    "the signs and trend agree, ESPM is off by more than a factor 2 \
-                                    at some speed"
-                        .into()
-                }
-                _ => "the signs or the trend with v_c differ between ESPM and the DEM".into(),
+            reason: match (&verdict, refusals.is_empty()) {
+                (Verdict::Reproduced, _) => String::new(),
+                (Verdict::Partly, true) => "the signs and trend agree, ESPM is off by more \
+                                            than a factor 2 at some speed"
+                    .into(),
+                (Verdict::Partly, false) => format!(
+                    "the signs and trend agree where ESPM has a force{}; {}",
+                    if within {
+                        ""
+                    } else {
+                        " (off by more than a factor 2 at some speed)"
+                    },
+                    refusals.join("; ")
+                ),
+                _ => std::iter::once(
+                    "the signs or the trend with v_c differ between ESPM and the DEM".to_string(),
+                )
+                .chain(refusals.iter().cloned())
+                .collect::<Vec<_>>()
+                .join("; "),
             },
         });
     }
@@ -144,9 +182,7 @@ const SHARPER: f64 = 2.0;
 fn slope_ratio(f: &[SpeedForces], v_star: f64, dem: bool, c: usize) -> Option<(f64, f64, f64)> {
     let pts: Vec<(f64, f64)> = f
         .iter()
-        .filter_map(|(v, e, d)| {
-            if dem { d.map(|d| d[c]) } else { Some(e[c]) }.map(|y| (*v, y.abs()))
-        })
+        .filter_map(|(v, e, d)| if dem { *d } else { *e }.map(|f| (*v, f[c].abs())))
         .collect();
     match crate::studies::sweep::slope_change(&pts, v_star) {
         (Some(lo), Some(hi)) => Some((lo, hi, hi / lo)),
@@ -164,8 +200,9 @@ fn slope_row(mu: f64, s: &Sweep) -> Row {
     let above = f.iter().filter(|r| r.0 >= v_star).count();
     let name = ["F_x", "F_y"];
     let mut parts = vec![format!("√(2gH) = {}", num(v_star))];
-    let mut sharp = Vec::new();
-    for (who, dem) in [("DEM", true), ("ESPM", false)] {
+    // Per engine (DEM, ESPM): whether |F_x| rises at least SHARPER times as steeply above.
+    let mut sharp = [None, None];
+    for (e, (who, dem)) in [("DEM", true), ("ESPM", false)].into_iter().enumerate() {
         for (c, n) in name.iter().enumerate() {
             match slope_ratio(&f, v_star, dem, c) {
                 Some((lo, hi, r)) => {
@@ -176,20 +213,21 @@ fn slope_row(mu: f64, s: &Sweep) -> Row {
                         num(r)
                     ));
                     if c == 0 {
-                        sharp.push(r >= SHARPER);
+                        sharp[e] = Some(r >= SHARPER);
                     }
                 }
                 None => parts.push(format!("{who} |{n}|: too few speeds")),
             }
         }
     }
-    let measured = below >= 2 && above >= 2 && sharp.len() == 2;
-    let n_sharp = sharp.iter().filter(|&&b| b).count();
-    let verdict = if !measured {
-        Verdict::NotYetRun
-    } else {
-        Verdict::of(n_sharp == 2, n_sharp == 1)
+    let refusals = refused(s);
+    let verdict = match sharp {
+        [None, _] => Verdict::NotYetRun,
+        [Some(d), Some(e)] => Verdict::of(d && e, d || e),
+        // ESPM refused at too many speeds for a slope: the DEM alone, at most partly.
+        [Some(d), None] => Verdict::of(false, d),
     };
+    let n_sharp = sharp.iter().flatten().filter(|&&b| b).count();
     let speeds: Vec<String> = f.iter().map(|r| short(r.0)).collect();
     Row {
         figure: "17".into(),
@@ -213,9 +251,18 @@ fn slope_row(mu: f64, s: &Sweep) -> Row {
                  (v_c ≤ 2: 5x the steps of v_c = 10 each; cost in the runs table)"
             ),
             Verdict::Reproduced => String::new(),
-            _ => format!(
-                "|F_x| rises at least {SHARPER}x as steeply above √(2gH) in {n_sharp} of DEM and ESPM"
-            ),
+            _ => std::iter::once(format!(
+                "|F_x| rises at least {SHARPER}x as steeply above √(2gH) in {n_sharp} of DEM and \
+                 ESPM{}",
+                if sharp[1].is_none() {
+                    " (ESPM: too few speeds with a force)"
+                } else {
+                    ""
+                }
+            ))
+            .chain(refusals)
+            .collect::<Vec<_>>()
+            .join("; "),
         },
     }
 }
@@ -226,18 +273,18 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
     for &m in &ctx.lists.materials {
         let s = sweep_of(ctx, m)?;
         let r = &s.rows[0];
-        let base = PsiVariant::base_forces(&r.variants);
+        let espm = r.espm().map(|f| f.fx.mean);
         let psi = r.variants.iter().find(|v| v.name == "psi");
-        let dem = base.dem.map(|d| d.fx.mean);
+        let dem = r.dem.map(|d| d.fx.mean);
         // beyond φ = 42.2° (k > √2) the rheology is tensile and (5.6) singular: a force
         // computed there is not one (the sweep's table leaves it empty too)
         let with_psi = psi
             .filter(|v| v.phi_deg < phi_tensile_deg())
             .and_then(|v| v.forces.as_ref())
             .map(|f| f.espm.fx.mean);
-        let (ours, verdict, reason) = match (dem, with_psi, psi) {
-            (Some(d), Some(p), Some(v)) => {
-                let better = (p - d).abs() < (base.espm.fx.mean - d).abs();
+        let (ours, verdict, reason) = match (dem, with_psi, psi, espm) {
+            (Some(d), Some(p), Some(v), Some(e)) => {
+                let better = (p - d).abs() < (e - d).abs();
                 (
                     format!(
                         "v_c {}: ψ = {}°; F_x DEM {}, ESPM φ = {}° {}, φ = ψ {}",
@@ -245,7 +292,7 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
                         num(v.phi_deg),
                         num(d),
                         m.1,
-                        num(base.espm.fx.mean),
+                        num(e),
                         num(p)
                     ),
                     Verdict::of(better, false),
@@ -256,7 +303,12 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
                     },
                 )
             }
-            (_, _, v) => (
+            (_, _, _, None) => (
+                format!("v_c {}: no ESPM force at φ = {}°", short(r.speed), m.1),
+                Verdict::NotYetRun,
+                refused(&s).join("; "),
+            ),
+            (_, _, v, _) => (
                 format!(
                     "v_c {}: ψ = {}°: no ESPM force with it",
                     short(r.speed),
@@ -386,4 +438,101 @@ fn phi_sensitivity(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Row> {
             }
         ),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::studies::post::{ForceSummary, Forces};
+    use crate::studies::psi::PsiVariant;
+    use crate::studies::runs::RunRecord;
+    use crate::studies::sweep::SweepRow;
+
+    /// A sweep's row at speed `v` with the DEM force `dem` and, unless `None`, ESPM's.
+    fn row(v: f64, dem: [f64; 2], espm: Option<[f64; 2]>) -> SweepRow {
+        let dem = Some(Forces::from_windows(&[dem], 50.0));
+        let variant = match espm {
+            Some(e) => PsiVariant {
+                name: "phi",
+                phi_deg: 30.0,
+                forces: Some(ForceSummary {
+                    windows: 1,
+                    espm: Forces::from_windows(&[e], 50.0),
+                    dem,
+                }),
+                warnings: Vec::new(),
+            },
+            None => PsiVariant::refused("phi", 30.0, format!("v_c = {v}: diverged")),
+        };
+        SweepRow {
+            speed: v,
+            run: RunRecord {
+                label: format!("vc{v}"),
+                dir: Default::default(),
+                grains: 1,
+                frames: 1,
+                settled: false,
+                cost: Default::default(),
+                settle_cpu: 0.0,
+                warnings: Vec::new(),
+                reused: false,
+            },
+            post_cpu: 0.0,
+            dem,
+            variants: vec![variant],
+        }
+    }
+
+    fn sweep(rows: Vec<SweepRow>) -> Sweep {
+        Sweep {
+            rows,
+            table: Table::new(&["v_c"]),
+            v_star: 4.47,
+            outputs: Vec::new(),
+        }
+    }
+
+    /// |F| rising 1 per unit v_c below the knee and 4 above it: sharper, by a ratio of 4.
+    fn knee(v: f64) -> [f64; 2] {
+        let f = if v < 4.47 { v } else { 4.47 + 4.0 * (v - 4.47) };
+        [-f, -0.5 * f]
+    }
+
+    #[test]
+    fn the_knee_is_reproduced_when_both_rise_sharply_and_partly_when_espm_is_refused() {
+        let speeds = [2.0, 3.0, 5.0, 10.0];
+        let both = sweep(
+            speeds
+                .iter()
+                .map(|&v| row(v, knee(v), Some(knee(v))))
+                .collect(),
+        );
+        let r = slope_row(0.3, &both);
+        assert_eq!(r.verdict, Verdict::Reproduced, "{}", r.ours);
+        assert!(
+            r.ours
+                .contains("DEM |F_x|: slope 1.00 below, 4.00 above, ratio 4.00"),
+            "{}",
+            r.ours
+        );
+        // ESPM refused at v_c = 2: one speed below is left, too few for its slope.
+        let refused = sweep(
+            speeds
+                .iter()
+                .map(|&v| row(v, knee(v), (v > 2.0).then(|| knee(v))))
+                .collect(),
+        );
+        let r = slope_row(0.3, &refused);
+        assert_eq!(r.verdict, Verdict::Partly, "{}", r.ours);
+        assert!(r.ours.contains("ESPM |F_x|: too few speeds"), "{}", r.ours);
+        assert!(r.reason.contains("v_c = 2: diverged"), "{}", r.reason);
+        // A straight line has no knee: not reproduced.
+        let line = sweep(
+            speeds
+                .iter()
+                .map(|&v| row(v, [-v, -v], Some([-v, -v])))
+                .collect(),
+        );
+        assert_eq!(slope_row(0.3, &line).verdict, Verdict::NotReproduced);
+    }
 }

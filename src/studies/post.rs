@@ -128,14 +128,18 @@ impl ForceSummary {
             .iter()
             .map(|k| [k.force.per_width.fx, k.force.per_width.fy])
             .collect();
-        let dem: Option<Vec<[f64; 2]>> = run.dem.iter().map(|d| d.map(|d| [d.fx, d.fy])).collect();
         ForceSummary {
             windows: espm.len(),
             espm: Forces::from_windows(&espm, alpha_deg),
-            dem: dem
-                .filter(|d| !d.is_empty())
-                .map(|d| Forces::from_windows(&d, alpha_deg)),
+            dem: Self::dem_of(run, alpha_deg),
         }
+    }
+
+    /// The direct DEM force of `run` over its windows, when every window has one.
+    pub fn dem_of(run: &BinnedRun, alpha_deg: f64) -> Option<Forces> {
+        let dem: Option<Vec<[f64; 2]>> = run.dem.iter().map(|d| d.map(|d| [d.fx, d.fy])).collect();
+        dem.filter(|d| !d.is_empty())
+            .map(|d| Forces::from_windows(&d, alpha_deg))
     }
 }
 

@@ -20,19 +20,29 @@ pub struct PsiVariant {
     /// `phi` (the scene's), `psi` (eq. 6.1 as printed) or `delta` (its reciprocal ratio).
     pub name: &'static str,
     pub phi_deg: f64,
-    /// `None` when the kinetics refused that φ (the pressure ODE diverged near 42.2°); the
-    /// reason is in `warnings`. The scene's own φ always has forces.
+    /// `None` when the kinetics refused that φ (the pressure ODE diverged, e.g. near 42.2°);
+    /// the reason is in `warnings`.
     pub forces: Option<ForceSummary>,
     pub warnings: Vec<String>,
 }
 
 impl PsiVariant {
-    /// The forces of the scene's own φ (the first variant), which always has them.
-    pub fn base_forces(variants: &[PsiVariant]) -> &ForceSummary {
-        variants[0]
-            .forces
-            .as_ref()
-            .expect("the scene's φ always has forces")
+    /// The forces of the scene's own φ (the first variant), `None` when the kinetics refused
+    /// it.
+    pub fn base_forces(variants: &[PsiVariant]) -> Option<&ForceSummary> {
+        variants.first().and_then(|v| v.forces.as_ref())
+    }
+
+    /// The variant `name` at φ = `phi_deg` that the kinetics refused, with `why`, printed as a
+    /// warning.
+    pub fn refused(name: &'static str, phi_deg: f64, why: String) -> PsiVariant {
+        eprintln!("warning: {why}");
+        PsiVariant {
+            name,
+            phi_deg,
+            forces: None,
+            warnings: vec![why],
+        }
     }
 }
 
@@ -61,13 +71,7 @@ pub fn psi_variants(
             Ok(solved) => solved,
             Err(e) => {
                 let why = format!("kinetics with φ = {name} = {phi:.2}° refused: {e:#}");
-                eprintln!("warning: {why}");
-                out.push(PsiVariant {
-                    name,
-                    phi_deg: phi,
-                    forces: None,
-                    warnings: vec![why],
-                });
+                out.push(PsiVariant::refused(name, phi, why));
                 continue;
             }
         };

@@ -42,8 +42,18 @@ pub struct SweepRow {
     pub speed: f64,
     pub run: RunRecord,
     pub post_cpu: f64,
-    /// φ of the scene, ψ and δ (eq. 6.1) with their forces; the first is the plain run.
+    /// The direct DEM force, kept when the kinetics refuse the scene's φ at this speed.
+    pub dem: Option<Forces>,
+    /// φ of the scene, ψ and δ (eq. 6.1) with their forces; the first is the plain run. When
+    /// the kinetics refuse the scene's φ, that one alone, without forces, with the reason.
     pub variants: Vec<PsiVariant>,
+}
+
+impl SweepRow {
+    /// ESPM's forces at the scene's φ, `None` where the kinetics refused them.
+    pub fn espm(&self) -> Option<&Forces> {
+        PsiVariant::base_forces(&self.variants).map(|f| &f.espm)
+    }
 }
 
 /// What a sweep wrote.
@@ -77,13 +87,27 @@ pub fn sweep(plan: &SweepPlan) -> anyhow::Result<Sweep> {
         let dir = run_dir(&plan.out, &label);
         let run = ensure_run(&label, &scene, &dir, &plan.opts)?;
         let dump = post::open(&dir, &scene, scene.espm.grid, &plan.avg)?;
-        let (solved, forces) = post::solve(&dump, &scene)?;
-        solved.write(&dir.join("espm"), &scene)?;
-        let variants = psi_variants(&dump, &scene, &forces)?;
+        let dem = post::ForceSummary::dem_of(&dump, scene.plough.angle_deg);
+        // A speed whose kinetics diverge keeps its DEM force and says why ESPM has none.
+        let (variants, solve_cpu) = match post::solve(&dump, &scene) {
+            Ok((solved, forces)) => {
+                solved.write(&dir.join("espm"), &scene)?;
+                (psi_variants(&dump, &scene, &forces)?, solved.cost.cpu)
+            }
+            Err(e) => {
+                let phi = scene.espm.phi_deg;
+                let why = format!(
+                    "v_c = {}: kinetics with φ = {phi}° refused: {e:#}",
+                    short(v)
+                );
+                (vec![PsiVariant::refused("phi", phi, why)], 0.0)
+            }
+        };
         rows.push(SweepRow {
             speed: v,
             run,
-            post_cpu: dump.cost.cpu + solved.cost.cpu,
+            post_cpu: dump.cost.cpu + solve_cpu,
+            dem,
             variants,
         });
     }
@@ -144,7 +168,7 @@ pub fn sweep_table(rows: &[SweepRow], v_star: f64) -> Table {
     };
     for r in rows {
         let base = PsiVariant::base_forces(&r.variants);
-        let (e, d) = (&base.espm, base.dem.as_ref());
+        let (e, d) = (r.espm(), r.dem.as_ref());
         let var = |name: &str| r.variants.iter().find(|v| v.name == name);
         let phi = |name: &str| Cell::from(var(name).map(|v| v.phi_deg));
         // beyond φ = 42.2° (k > √2) the rheology is tensile and (5.6) singular: no force
@@ -168,12 +192,12 @@ pub fn sweep_table(rows: &[SweepRow], v_star: f64) -> Table {
             (r.speed / v_star).into(),
             r.run.grains.into(),
             r.run.frames.into(),
-            base.windows.into(),
+            Cell::from(base.map(|b| b.windows)),
             r.run.settled.into(),
             r.run.cost.cpu.into(),
             r.post_cpu.into(),
         ];
-        row.extend(Forces::cells(Some(e)));
+        row.extend(Forces::cells(e));
         row.extend(Forces::cells(d));
         row.extend([
             phi("psi"),
@@ -209,8 +233,8 @@ pub fn slope_change(points: &[(f64, f64)], v_star: f64) -> (Option<f64>, Option<
     (fit(below), fit(above))
 }
 
-/// One number of a force summary, when there.
-type ForcePick = fn(&super::post::ForceSummary) -> Option<f64>;
+/// One force of a sweep's row, when there.
+type ForcePick = fn(&SweepRow) -> Option<f64>;
 
 /// The slopes below and above √(2gH) of each force, as text for `sweep.md`.
 fn slopes_text(rows: &[SweepRow], v_star: f64) -> String {
@@ -218,16 +242,16 @@ fn slopes_text(rows: &[SweepRow], v_star: f64) -> String {
         "| force | slope for v_c ≤ √(2gH) | slope for v_c ≥ √(2gH) |\n|---|---|---|\n",
     );
     let series: [(&str, ForcePick); 4] = [
-        ("ESPM F_x", |f| Some(f.espm.fx.mean)),
-        ("ESPM F_y", |f| Some(f.espm.fy.mean)),
-        ("DEM F_x", |f| f.dem.map(|d| d.fx.mean)),
-        ("DEM F_y", |f| f.dem.map(|d| d.fy.mean)),
+        ("ESPM F_x", |r| r.espm().map(|f| f.fx.mean)),
+        ("ESPM F_y", |r| r.espm().map(|f| f.fy.mean)),
+        ("DEM F_x", |r| r.dem.map(|d| d.fx.mean)),
+        ("DEM F_y", |r| r.dem.map(|d| d.fy.mean)),
     ];
     let fmt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}"));
     for (name, pick) in series {
         let pts: Vec<(f64, f64)> = rows
             .iter()
-            .filter_map(|r| pick(PsiVariant::base_forces(&r.variants)).map(|y| (r.speed, y)))
+            .filter_map(|r| pick(r).map(|y| (r.speed, y)))
             .collect();
         let (lo, hi) = slope_change(&pts, v_star);
         s.push_str(&format!("| {name} | {} | {} |\n", fmt(lo), fmt(hi)));
@@ -242,7 +266,6 @@ fn plot(
     rows: &[SweepRow],
     v_star: f64,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let base = |r: &SweepRow| PsiVariant::base_forces(&r.variants).clone();
     let mut series = Vec::new();
     let mut add = |label: &str, g: &dyn Fn(&SweepRow) -> Option<super::post::Stat>| {
         let pts: Vec<(f64, super::post::Stat)> = rows
@@ -258,10 +281,10 @@ fn plot(
             });
         }
     };
-    add("ESPM F_x", &|r| Some(base(r).espm.fx));
-    add("ESPM F_y", &|r| Some(base(r).espm.fy));
-    add("DEM F_x", &|r| base(r).dem.map(|d| d.fx));
-    add("DEM F_y", &|r| base(r).dem.map(|d| d.fy));
+    add("ESPM F_x", &|r| r.espm().map(|f| f.fx));
+    add("ESPM F_y", &|r| r.espm().map(|f| f.fy));
+    add("DEM F_x", &|r| r.dem.map(|d| d.fx));
+    add("DEM F_y", &|r| r.dem.map(|d| d.fy));
     let (lo, hi) = series
         .iter()
         .flat_map(|s| {
