@@ -57,6 +57,11 @@ pub enum Method {
     /// `paper` with the options that measured most robust (docs/METHOD.md §4.10):
     /// [`Method::ROBUST`].
     Robust,
+    /// `no-slip-face` with the face's shear from Coulomb friction on the plough
+    /// (docs/METHOD.md §4.10): [`Method::COULOMB_FACE`].
+    #[serde(rename = "coulomb-face")]
+    #[value(name = "coulomb-face")]
+    CoulombFace,
 }
 
 impl Method {
@@ -70,12 +75,18 @@ impl Method {
         MethodOption::SmoothDirection,
     ];
 
+    /// The options of the preset `coulomb-face`: the face's no-slip edge shapes D and so the
+    /// pressure; the face's shear is Coulomb's, σ_nt = min(k/√2, μ_w) p.
+    pub const COULOMB_FACE: &'static [MethodOption] =
+        &[MethodOption::NoSlipFace, MethodOption::WallFriction];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
             Method::Paper => "paper",
             Method::NoSlipFace => "no-slip-face",
             Method::Robust => "robust",
+            Method::CoulombFace => "coulomb-face",
         }
     }
 
@@ -85,6 +96,7 @@ impl Method {
             Method::Paper => &[],
             Method::NoSlipFace => &[MethodOption::NoSlipFace],
             Method::Robust => Method::ROBUST,
+            Method::CoulombFace => Method::COULOMB_FACE,
         }
     }
 }
