@@ -47,7 +47,6 @@ pub enum Units {
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// docs/METHOD.md §4 as written: the paper's method with its open choices fixed.
-    #[default]
     Paper,
     /// `paper` with the face as a no-slip edge of the velocity differences (the plough at rest
     /// in its own frame), so that the grains' slip on the face enters D (docs/METHOD.md §4.10).
@@ -58,7 +57,9 @@ pub enum Method {
     /// [`Method::ROBUST`].
     Robust,
     /// `no-slip-face` with the face's shear from Coulomb friction on the plough
-    /// (docs/METHOD.md §4.10): [`Method::COULOMB_FACE`].
+    /// (docs/METHOD.md §4.10): [`Method::COULOMB_FACE`]. The default: on the validation table
+    /// (docs/validation/) it is closer to the DEM than `paper` and more robust on every run.
+    #[default]
     #[serde(rename = "coulomb-face")]
     #[value(name = "coulomb-face")]
     CoulombFace,
@@ -336,7 +337,7 @@ pub struct Espm {
     /// diameters). `--region` overrides it.
     #[serde(default)]
     pub region: Option<[f64; 4]>,
-    /// The method (docs/METHOD.md §4.10; default `paper`).
+    /// The method (docs/METHOD.md §4.10; default `coulomb-face`).
     #[serde(default)]
     pub method: Method,
     /// Named options added to the method's own (docs/METHOD.md §4.10; default none).
@@ -804,8 +805,8 @@ phi_deg = 25.0
     }
 
     #[test]
-    fn the_method_defaults_to_paper_and_an_unknown_one_names_the_key() {
-        assert_eq!(Scene::default().espm.method, Method::Paper);
+    fn the_method_defaults_to_coulomb_face_and_an_unknown_one_names_the_key() {
+        assert_eq!(Scene::default().espm.method, Method::CoulombFace);
         let s = Scene::parse("[espm]\nmethod = \"paper\"\n", "x").unwrap();
         assert_eq!(s.espm.method.name(), "paper");
         let e = Scene::parse("[espm]\nmethod = \"magic\"\n", "x").unwrap_err();
@@ -825,7 +826,12 @@ phi_deg = 25.0
             s.espm.uses(MethodOption::OuterContour) && !s.espm.uses(MethodOption::DmaxQuantile)
         );
         assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
-        assert!(Scene::default().espm.all_options().is_empty());
+        assert_eq!(
+            Scene::default().espm.all_options(),
+            Method::COULOMB_FACE.to_vec()
+        );
+        let paper = Scene::parse("[espm]\nmethod = \"paper\"\n", "x").unwrap();
+        assert!(paper.espm.all_options().is_empty());
         let robust = Scene::parse("[espm]\nmethod = \"robust\"\n", "x").unwrap();
         assert_eq!(robust.espm.all_options(), Method::ROBUST.to_vec());
         let e = Scene::parse("[espm]\noptions = [\"magic\"]\n", "x").unwrap_err();

@@ -1,4 +1,5 @@
-//! The golden forces of the committed LIGGGHTS fixture: `espm-post fixtures/liggghts/plough_small`
+//! The golden forces of the committed LIGGGHTS fixture: `espm-post fixtures/liggghts/plough_small
+//! --method paper`
 //! must give the ESPM force (F_x, F_y, F_n, F_t, eq. 5.8-5.11), the DEM mean force (F_x, F_y)
 //! and the analytical predictors' F_x, F_y (McKyes, RFT)
 //! recorded in `fixtures/liggghts/plough_small.golden.json` (beside the dump directory, not in
@@ -76,7 +77,14 @@ fn read_json(path: &Path) -> Value {
 fn the_liggghts_fixture_gives_the_golden_forces() {
     let dir = repo("fixtures/liggghts/plough_small");
     let out = tempfile::tempdir().unwrap();
-    let o = espm_post(&[dir.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    // `paper` by name: the method that never changes (the default is another preset).
+    let o = espm_post(&[
+        dir.to_str().unwrap(),
+        "--method",
+        "paper",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let have = numbers(&read_json(&out.path().join("forces.json")), "forces.json");
     let golden = repo("fixtures/liggghts/plough_small.golden.json");

@@ -46,10 +46,13 @@ fn read_json(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-/// `espm-post DUMPS --out OUT [--spar none]`, then the Python script on OUT; both JSONs.
+/// `espm-post DUMPS --method paper --out OUT [--spar none]`, then the Python script on OUT;
+/// both JSONs.
 fn both(dumps: &Path, scene: &Path, out: &Path, spar_none: bool) -> (Value, Value) {
     let mut args = vec![
         dumps.to_str().unwrap(),
+        "--method",
+        "paper",
         "--scene",
         scene.to_str().unwrap(),
         "--out",
@@ -261,7 +264,7 @@ fn dnorm_max_leaves_out_a_loose_grain_above_the_furrow_behind_the_tip() {
     loose_grain_field(&field);
     std::fs::write(
         &scene,
-        "[plough]\ndepth = 4.0\nspeed = 1.0\n[espm]\nspar = \"none\"\ndensity = 1.0\n",
+        "[plough]\ndepth = 4.0\nspeed = 1.0\n[espm]\nspar = \"none\"\ndensity = 1.0\nmethod = \"paper\"\n",
     )
     .unwrap();
     let o = espm_post(&[

@@ -10,7 +10,7 @@ use espm::kinetics::{
     DemForce, Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve,
 };
 use espm::pipeline::{ForcesReport, Provenance};
-use espm::scene::{MethodOption, Scene};
+use espm::scene::{Method, MethodOption, Scene};
 
 /// Velocity, velocity gradient L_ij = ∂V_i/∂X_j and acceleration at a point.
 #[derive(Debug, Clone, Copy)]
@@ -42,8 +42,10 @@ fn kinematics(g: Grid, alpha: f64, flow: impl Fn(f64, f64) -> Point) -> Kinemati
     })
 }
 
+/// A scene for the method `paper` (the closed forms below are its).
 fn scene(alpha: f64, phi: f64, beta: f64, rho: Option<f64>) -> Scene {
     let mut s = Scene::default();
+    s.espm.method = Method::Paper;
     s.plough.angle_deg = alpha;
     s.espm.phi_deg = phi;
     s.espm.beta = beta;

@@ -224,7 +224,7 @@ fn field_command_gives_the_lithostatic_force_of_a_simple_shear_at_phi_zero() {
     let scene = dir.path().join("scene.toml");
     std::fs::write(
         &scene,
-        "[espm]\ndensity = 1.0\nphi_deg = 0.0\n[plough]\ndepth = 10.0\n",
+        "[espm]\ndensity = 1.0\nphi_deg = 0.0\nmethod = \"paper\"\n[plough]\ndepth = 10.0\n",
     )
     .unwrap();
     let o = espm_post(&[
