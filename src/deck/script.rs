@@ -22,69 +22,73 @@ use std::fmt::Write;
 /// The deck's text.
 pub fn render(scene: &Scene, layout: &Layout, derived: &Derived, manifest: &Manifest) -> String {
     let mut out = String::new();
-    let types = AtomTypes::of(scene);
-    header(&mut out, scene, layout, derived, manifest, &types);
-    contact(&mut out, scene, derived, manifest, &types);
-    pour(&mut out, scene, layout, derived, manifest, &types);
-    place_plough(&mut out, scene, layout, derived, manifest, &types);
+    let script = Script {
+        scene,
+        layout,
+        derived,
+        manifest,
+        types: AtomTypes::of(scene),
+    };
+    script.header(&mut out);
+    script.contact(&mut out);
+    script.pour(&mut out);
+    script.place_plough(&mut out);
     plough(&mut out, scene, derived, manifest);
     out
 }
 
-/// Axis names of the vertical and out-of-plane directions.
-fn axes(derived: &Derived) -> (&'static str, &'static str) {
-    if derived.slab { ("z", "y") } else { ("y", "z") }
+/// What the deck is written from; each section of the script is a method.
+struct Script<'a> {
+    scene: &'a Scene,
+    layout: &'a Layout,
+    derived: &'a Derived,
+    manifest: &'a Manifest,
+    types: AtomTypes,
 }
 
-fn header(
-    out: &mut String,
-    scene: &Scene,
-    layout: &Layout,
-    derived: &Derived,
-    manifest: &Manifest,
-    types: &AtomTypes,
-) {
-    let units = match scene.units {
-        Units::Lj => "lj",
-        Units::Si => "si",
-    };
-    let w = scene.plough.width;
-    let h = num(derived.box_height);
-    let l = num(layout.length);
-    let (dim, boundary, procs, region) = if derived.slab {
-        (3, "f p fm", "* 1 *", format!("0 {l} 0 {} 0 {h}", num(w)))
-    } else {
-        (2, "f fm p", "* * 1", format!("0 {l} 0 {h} -0.5 0.5"))
-    };
-    let lammps = manifest.engine == Engine::Lammps;
-    let (style, comm) = if lammps {
-        ("sphere", "comm_modify     vel yes")
-    } else {
-        ("granular", "communicate     single vel yes")
-    };
-    let _ = writeln!(
-        out,
-        "# {:?} deck written by espm-post deck from scene.toml (in this directory).\n\
+impl Script<'_> {
+    fn header(&self, out: &mut String) {
+        let units = match self.scene.units {
+            Units::Lj => "lj",
+            Units::Si => "si",
+        };
+        let w = self.scene.plough.width;
+        let h = num(self.derived.box_height);
+        let l = num(self.layout.length);
+        let (dim, boundary, procs, region) = if self.derived.slab {
+            (3, "f p fm", "* 1 *", format!("0 {l} 0 {} 0 {h}", num(w)))
+        } else {
+            (2, "f fm p", "* * 1", format!("0 {l} 0 {h} -0.5 0.5"))
+        };
+        let lammps = self.manifest.engine == Engine::Lammps;
+        let (style, comm) = if lammps {
+            ("sphere", "comm_modify     vel yes")
+        } else {
+            ("granular", "communicate     single vel yes")
+        };
+        let _ = writeln!(
+            out,
+            "# {:?} deck written by espm-post deck from scene.toml (in this directory).\n\
          # Grain types {:?} (diameters {:?}), plough type {}; container length {l}, bed height {},\n\
          # tip from x = {} over {} at v_c = {}, dumps every {} steps.\n\
          # Run: {bin} -in {}   (MPI: mpirun -np N {bin} -in {} -var dumpname '{}')\n",
-        manifest.engine,
-        types.grain,
-        scene.grains.diameters,
-        types.plough,
-        num(layout.bed_height),
-        num(layout.tip_x0),
-        num(layout.travel),
-        num(scene.plough.speed),
-        layout.dump_every,
-        manifest.input,
-        manifest.input,
-        manifest.dump_pattern_per_rank,
-        bin = manifest.engine.binary(),
-    );
-    let _ = writeln!(
-        out,
-        "variable        dumpname index {}\n\n\
+            self.manifest.engine,
+            self.types.grain,
+            self.scene.grains.diameters,
+            self.types.plough,
+            num(self.layout.bed_height),
+            num(self.layout.tip_x0),
+            num(self.layout.travel),
+            num(self.scene.plough.speed),
+            self.layout.dump_every,
+            self.manifest.input,
+            self.manifest.input,
+            self.manifest.dump_pattern_per_rank,
+            bin = self.manifest.engine.binary(),
+        );
+        let _ = writeln!(
+            out,
+            "variable        dumpname index {}\n\n\
          units           {units}\n\
          atom_style      {style}\n\
          atom_modify     map array\n\
@@ -97,10 +101,334 @@ fn header(
          create_box      {} box\n\
          neighbor        {} bin\n\
          neigh_modify    delay 0\n",
-        manifest.dump_pattern,
-        types.count,
-        num(layout.skin),
-    );
+            self.manifest.dump_pattern,
+            self.types.count,
+            num(self.layout.skin),
+        );
+    }
+
+    fn contact(&self, out: &mut String) {
+        let g = &self.scene.grains;
+        let n = self.types.count as usize;
+        let uniform = |v: f64| PairTable {
+            count: n,
+            values: vec![v; n * n],
+        };
+        let gamma = gamma_n(self.scene, &self.types, self.derived.slab);
+        let _ = writeln!(
+            out,
+            "# Hookean contact: F_n = k_n delta - m_eff gamma_n v_n, gamma_n = 2 zeta sqrt(k_n/m_eff) per\n\
+         # type pair (e_n = {}), no tangential dashpot, Coulomb friction mu = {}.",
+            num(g.restitution),
+            num(g.friction)
+        );
+        match self.manifest.engine {
+            Engine::Liggghts => {
+                table(out, "kn", &uniform(g.kn));
+                table(out, "kt", &uniform(g.kt));
+                table(out, "gamman", &gamma);
+                table(out, "gammat", &uniform(0.0));
+                table(out, "coefficientFriction", &uniform(g.friction));
+                let _ = writeln!(
+                    out,
+                    "pair_style      gran model hooke/stiffness tangential history\n\
+                 pair_coeff      * *"
+                );
+                if self.manifest.contact_pattern.is_some() {
+                    let _ = writeln!(
+                        out,
+                        "# Every contact: both positions, ids, the force on atom 1 (the plough's\n\
+                     # force by side of the blade is summed from it; defined before the first run).\n\
+                     compute         {} all pair/gran/local pos id force",
+                        contacts::COMPUTE
+                    );
+                }
+            }
+            Engine::Lammps => {
+                let _ = writeln!(
+                    out,
+                    "pair_style      granular\n\
+                 pair_coeff      * * {}",
+                    lammps_model(self.scene, 0.0)
+                );
+                let used: Vec<i64> = self
+                    .types
+                    .grain
+                    .iter()
+                    .copied()
+                    .chain([self.types.plough])
+                    .collect();
+                for (k, &i) in used.iter().enumerate() {
+                    for &j in &used[k..] {
+                        let rate = gamma.get(i, j);
+                        if rate > 0.0 {
+                            let (a, b) = (i.min(j), i.max(j));
+                            let _ = writeln!(
+                                out,
+                                "pair_coeff      {a} {b} {}",
+                                lammps_model(self.scene, rate)
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        let _ = writeln!(out, "timestep        {}\n", num(self.scene.dt));
+    }
+
+    /// Container walls (x = 0, x = L, the floor) acting on the grains.
+    fn walls(&self, out: &mut String) {
+        let (vert, _) = axes(self.derived);
+        let l = num(self.layout.length);
+        match self.manifest.engine {
+            Engine::Liggghts => {
+                let wall = format!(
+                    "wall/gran model hooke/stiffness tangential history primitive type {}",
+                    self.types.plough
+                );
+                let _ = writeln!(
+                    out,
+                    "fix             wall_x0 grains {wall} xplane 0.0\n\
+                 fix             wall_x1 grains {wall} xplane {l}\n\
+                 fix             floor grains {wall} {vert}plane 0.0"
+                );
+            }
+            Engine::Lammps => {
+                let gamma = gamma_n(self.scene, &self.types, self.derived.slab);
+                for &t in &self.types.grain {
+                    let model = lammps_model(self.scene, gamma.get(t, self.types.plough));
+                    let _ = writeln!(
+                        out,
+                        "group           grains_{t} type {t}\n\
+                     fix             walls_x_{t} grains_{t} wall/gran granular {model} xplane 0.0 {l}\n\
+                     fix             floor_{t} grains_{t} wall/gran granular {model} {vert}plane 0.0 NULL"
+                    );
+                }
+            }
+        }
+    }
+
+    fn pour(&self, out: &mut String) {
+        let g = &self.scene.grains;
+        let a = self.derived.spacing;
+        let margin = 0.5 * self.scene.large_diameter() + self.derived.jitter;
+        let x = format!("{} {}", num(margin), num(self.layout.length - margin));
+        let v = format!("{} {}", num(margin), num(self.derived.fill_height));
+        let (lattice, density, region, jitter) = if self.derived.slab {
+            let y = format!(
+                "{} {}",
+                num(-0.25 * a),
+                num(self.scene.plough.width - 0.5 * a)
+            );
+            let j = num(self.derived.jitter);
+            (
+                "sc",
+                a.powi(-3),
+                format!("{x} {y} {v}"),
+                format!("{j} {j} {j}"),
+            )
+        } else {
+            let j = num(self.derived.jitter);
+            (
+                "sq",
+                a.powi(-2),
+                format!("{x} {v} -0.5 0.5"),
+                format!("{j} {j} 0.0"),
+            )
+        };
+        let grain_list: Vec<String> = self.types.grain.iter().map(|t| t.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "# Pour: a loose lattice (spacing {}) of grains, each moved at random by up to {} and given a\n\
+         # random velocity, falls under gravity and settles.\n\
+         lattice         {lattice} {}\n\
+         region          fill block {region} units box\n\
+         create_atoms    {} region fill\n\
+         displace_atoms  all random {jitter} {} units box",
+            num(a),
+            num(self.derived.jitter),
+            num(density),
+            self.types.grain[0],
+            prime_seed(self.layout.seed, 0),
+        );
+        let mut left = 1.0;
+        for (k, t) in self.types.grain.iter().enumerate().skip(1) {
+            let share = (g.fractions[k] / left).min(1.0);
+            left -= g.fractions[k];
+            let _ = writeln!(
+                out,
+                "set             type {} type/fraction {t} {} {}",
+                self.types.grain[0],
+                num(share),
+                prime_seed(self.layout.seed, k as u64)
+            );
+        }
+        let _ = writeln!(out, "group           grains type {}", grain_list.join(" "));
+        for (t, d) in self.types.grain.iter().zip(&g.diameters) {
+            let _ = writeln!(out, "set             type {t} diameter {}", num(*d));
+        }
+        let speed = (self.scene.gravity * self.scene.large_diameter()).sqrt();
+        let mut vel = Vec::new();
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            if !self.derived.slab && *axis == "z" {
+                vel.push("NULL".to_string());
+                continue;
+            }
+            let _ = writeln!(
+                out,
+                "variable        v{axis}0 atom {}*random(-1,1,{})",
+                num(speed),
+                prime_seed(self.layout.seed, 10 + k as u64)
+            );
+            vel.push(format!("v_v{axis}0"));
+        }
+        let gvec = if self.derived.slab {
+            "0 0 -1"
+        } else {
+            "0 -1 0"
+        };
+        let integrator = if g.rotation { "nve/sphere" } else { "nve" };
+        let _ = writeln!(
+            out,
+            "set             group grains {} {}\n\
+         velocity        grains set {}\n\n\
+         fix             gravity grains gravity {} vector {gvec}\n\
+         fix             integrate grains {integrator}",
+            density_keyword(self.manifest.engine, self.derived),
+            num(g.density),
+            vel.join(" "),
+            num(self.scene.gravity),
+        );
+        self.walls(out);
+        if !self.derived.slab {
+            let _ = writeln!(out, "fix             twod all enforce2d");
+        }
+        let _ = writeln!(
+            out,
+            "\nthermo_style    custom step atoms ke cpu\n\
+         thermo_modify   norm no lost warn\n\
+         thermo          {}\n\
+         run             {}\n",
+            self.manifest.thermo_every, self.layout.settle_steps
+        );
+    }
+
+    fn place_plough(&self, out: &mut String) {
+        let p = &self.scene.plough;
+        let vertical = if self.derived.slab { "z" } else { "y" };
+        let _ = writeln!(
+            out,
+            "# The plough: discs of diameter {} at spacing {} from the tip back along the face\n\
+         # (alpha = {} deg), the tip {} below the settled surface. The surface is measured from\n\
+         # the grains, whatever their packing: twice the height of the centre of mass of the\n\
+         # grains in the middle 80% of the container (the solid of a uniformly packed bed has\n\
+         # its centroid at half its height; the built-in DEM's solid-fraction estimate agrees\n\
+         # to about a grain radius). The tip is a constant, taken now, before grains under the\n\
+         # blade are deleted.\n\
+         region          bulk block {} {} INF INF INF INF units box\n\
+         group           bulk region bulk\n\
+         variable        surface equal 2*xcm(bulk,{vertical})\n\
+         variable        tip_now equal v_surface-{}\n\
+         variable        tip equal ${{tip_now}}\n\
+         print           \"espm: bed surface ${{surface}}, tip ${{tip}}\"\n\
+         group           bulk delete",
+            num(self.derived.disc_diameter),
+            num(self.derived.disc_spacing),
+            num(p.angle_deg),
+            num(p.depth),
+            num(0.1 * self.layout.length),
+            num(0.9 * self.layout.length),
+            num(p.depth),
+        );
+        // The mesh model keeps only a marker at the tip; the plate does the ploughing.
+        let mesh = self.manifest.plough_model == PloughModel::Mesh;
+        let (discs, rows) = if mesh {
+            (&self.derived.discs[..1], &self.derived.rows[..1])
+        } else {
+            (&self.derived.discs[..], &self.derived.rows[..])
+        };
+        for (dx, dv) in discs {
+            for y in rows {
+                let x = num(self.layout.tip_x0 + dx);
+                let pos = if self.derived.slab {
+                    format!("{x} {} {}", num(*y), num(*dv))
+                } else {
+                    format!("{x} {} 0.0", num(*dv))
+                };
+                let _ = writeln!(
+                    out,
+                    "create_atoms    {} single {pos} units box",
+                    self.types.plough
+                );
+            }
+        }
+        let disc_mass = PLOUGH_MASS_RATIO
+            * super::contact::grain_mass(
+                self.scene.grains.density,
+                self.scene.large_diameter(),
+                self.derived.slab,
+            );
+        let disc_density = disc_mass
+            / super::contact::grain_mass(1.0, self.derived.disc_diameter, self.derived.slab);
+        let shift = if self.derived.slab {
+            "0 0 ${tip}"
+        } else {
+            "0 ${tip} 0"
+        };
+        let _ = writeln!(
+            out,
+            "group           plough type {pt}\n\
+         set             type {pt} diameter {}\n\
+         set             type {pt} {} {}\n\
+         displace_atoms  plough move {shift} units box\n\
+         neigh_modify    exclude type {pt} {pt}",
+            num(self.derived.disc_diameter),
+            density_keyword(self.manifest.engine, self.derived),
+            num(disc_density),
+            pt = self.types.plough,
+        );
+        clear_under_blade(out, self.scene, self.layout, self.derived);
+        if mesh {
+            let stl = self
+                .manifest
+                .mesh_file
+                .as_deref()
+                .expect("mesh model has a file");
+            let excludes: String = self
+                .types
+                .grain
+                .iter()
+                .map(|t| format!("neigh_modify    exclude type {} {t}\n", self.types.plough))
+                .collect();
+            let a = self.scene.plough.angle_deg.to_radians();
+            let mark = MARKER_SIZE * self.scene.large_diameter();
+            let (mark_d, mark_off) = (num(mark), num(2.0 * mark));
+            let (mx, mv) = (-2.0 * mark * a.sin(), -2.0 * mark * a.cos());
+            let mark_move = if self.derived.slab {
+                format!("{} 0 {}", num(mx), num(mv))
+            } else {
+                format!("{} {} 0", num(mx), num(mv))
+            };
+            let _ = writeln!(
+                out,
+                "# Mesh model: one marker atom at the tip, touching nothing; the plate {stl} ploughs.\n\
+             # The marker, of diameter {mark_d}, sits {mark_off} behind the plate's lower edge (on the\n\
+             # plate itself its contact normal is undefined: NaN forces).\n\
+             set             group plough diameter {mark_d}\n\
+             displace_atoms  plough move {mark_move} units box\n\
+             {excludes}\
+             fix             plate all mesh/surface/stress file {stl} type {pt} move {shift}\n\
+             fix             plate_wall grains wall/gran model hooke/stiffness tangential history mesh n_meshes 1 meshes plate",
+                pt = self.types.plough,
+            );
+        }
+        let _ = writeln!(out, "run             {}\n", self.layout.rest_steps);
+    }
+}
+
+/// Axis names of the vertical and out-of-plane directions.
+fn axes(derived: &Derived) -> (&'static str, &'static str) {
+    if derived.slab { ("z", "y") } else { ("y", "z") }
 }
 
 pub(super) fn table(out: &mut String, property: &str, t: &PairTable) {
@@ -111,72 +439,6 @@ pub(super) fn table(out: &mut String, property: &str, t: &PairTable) {
         t.count,
         values.join(" ")
     );
-}
-
-fn contact(
-    out: &mut String,
-    scene: &Scene,
-    derived: &Derived,
-    manifest: &Manifest,
-    types: &AtomTypes,
-) {
-    let g = &scene.grains;
-    let n = types.count as usize;
-    let uniform = |v: f64| PairTable {
-        count: n,
-        values: vec![v; n * n],
-    };
-    let gamma = gamma_n(scene, types, derived.slab);
-    let _ = writeln!(
-        out,
-        "# Hookean contact: F_n = k_n delta - m_eff gamma_n v_n, gamma_n = 2 zeta sqrt(k_n/m_eff) per\n\
-         # type pair (e_n = {}), no tangential dashpot, Coulomb friction mu = {}.",
-        num(g.restitution),
-        num(g.friction)
-    );
-    match manifest.engine {
-        Engine::Liggghts => {
-            table(out, "kn", &uniform(g.kn));
-            table(out, "kt", &uniform(g.kt));
-            table(out, "gamman", &gamma);
-            table(out, "gammat", &uniform(0.0));
-            table(out, "coefficientFriction", &uniform(g.friction));
-            let _ = writeln!(
-                out,
-                "pair_style      gran model hooke/stiffness tangential history\n\
-                 pair_coeff      * *"
-            );
-            if manifest.contact_pattern.is_some() {
-                let _ = writeln!(
-                    out,
-                    "# Every contact: both positions, ids, the force on atom 1 (the plough's\n\
-                     # force by side of the blade is summed from it; defined before the first run).\n\
-                     compute         {} all pair/gran/local pos id force",
-                    contacts::COMPUTE
-                );
-            }
-        }
-        Engine::Lammps => {
-            let _ = writeln!(
-                out,
-                "pair_style      granular\n\
-                 pair_coeff      * * {}",
-                lammps_model(scene, 0.0)
-            );
-            let used: Vec<i64> = types.grain.iter().copied().chain([types.plough]).collect();
-            for (k, &i) in used.iter().enumerate() {
-                for &j in &used[k..] {
-                    let rate = gamma.get(i, j);
-                    if rate > 0.0 {
-                        let (a, b) = (i.min(j), i.max(j));
-                        let _ =
-                            writeln!(out, "pair_coeff      {a} {b} {}", lammps_model(scene, rate));
-                    }
-                }
-            }
-        }
-    }
-    let _ = writeln!(out, "timestep        {}\n", num(scene.dt));
 }
 
 /// LAMMPS `granular` model words for damping rate γ_n (η = m_eff γ_n with `mass_velocity`).
@@ -191,45 +453,6 @@ fn lammps_model(scene: &Scene, gamma: f64) -> String {
     )
 }
 
-/// Container walls (x = 0, x = L, the floor) acting on the grains.
-fn walls(
-    out: &mut String,
-    scene: &Scene,
-    layout: &Layout,
-    derived: &Derived,
-    manifest: &Manifest,
-    types: &AtomTypes,
-) {
-    let (vert, _) = axes(derived);
-    let l = num(layout.length);
-    match manifest.engine {
-        Engine::Liggghts => {
-            let wall = format!(
-                "wall/gran model hooke/stiffness tangential history primitive type {}",
-                types.plough
-            );
-            let _ = writeln!(
-                out,
-                "fix             wall_x0 grains {wall} xplane 0.0\n\
-                 fix             wall_x1 grains {wall} xplane {l}\n\
-                 fix             floor grains {wall} {vert}plane 0.0"
-            );
-        }
-        Engine::Lammps => {
-            let gamma = gamma_n(scene, types, derived.slab);
-            for &t in &types.grain {
-                let model = lammps_model(scene, gamma.get(t, types.plough));
-                let _ = writeln!(
-                    out,
-                    "group           grains_{t} type {t}\n\
-                     fix             walls_x_{t} grains_{t} wall/gran granular {model} xplane 0.0 {l}\n\
-                     fix             floor_{t} grains_{t} wall/gran granular {model} {vert}plane 0.0 NULL"
-                );
-            }
-        }
-    }
-}
-
 /// The smallest prime ≥ 10 007 + 2·k·seed-spread: LIGGGHTS accepts only primes above 10 000.
 pub fn prime_seed(seed: u64, k: u64) -> u64 {
     let is_prime = |n: u64| {
@@ -242,223 +465,6 @@ pub fn prime_seed(seed: u64, k: u64) -> u64 {
     (start..)
         .find(|n| is_prime(*n))
         .expect("primes are unbounded")
-}
-
-fn pour(
-    out: &mut String,
-    scene: &Scene,
-    layout: &Layout,
-    derived: &Derived,
-    manifest: &Manifest,
-    types: &AtomTypes,
-) {
-    let g = &scene.grains;
-    let a = derived.spacing;
-    let margin = 0.5 * scene.large_diameter() + derived.jitter;
-    let x = format!("{} {}", num(margin), num(layout.length - margin));
-    let v = format!("{} {}", num(margin), num(derived.fill_height));
-    let (lattice, density, region, jitter) = if derived.slab {
-        let y = format!("{} {}", num(-0.25 * a), num(scene.plough.width - 0.5 * a));
-        let j = num(derived.jitter);
-        (
-            "sc",
-            a.powi(-3),
-            format!("{x} {y} {v}"),
-            format!("{j} {j} {j}"),
-        )
-    } else {
-        let j = num(derived.jitter);
-        (
-            "sq",
-            a.powi(-2),
-            format!("{x} {v} -0.5 0.5"),
-            format!("{j} {j} 0.0"),
-        )
-    };
-    let grain_list: Vec<String> = types.grain.iter().map(|t| t.to_string()).collect();
-    let _ = writeln!(
-        out,
-        "# Pour: a loose lattice (spacing {}) of grains, each moved at random by up to {} and given a\n\
-         # random velocity, falls under gravity and settles.\n\
-         lattice         {lattice} {}\n\
-         region          fill block {region} units box\n\
-         create_atoms    {} region fill\n\
-         displace_atoms  all random {jitter} {} units box",
-        num(a),
-        num(derived.jitter),
-        num(density),
-        types.grain[0],
-        prime_seed(layout.seed, 0),
-    );
-    let mut left = 1.0;
-    for (k, t) in types.grain.iter().enumerate().skip(1) {
-        let share = (g.fractions[k] / left).min(1.0);
-        left -= g.fractions[k];
-        let _ = writeln!(
-            out,
-            "set             type {} type/fraction {t} {} {}",
-            types.grain[0],
-            num(share),
-            prime_seed(layout.seed, k as u64)
-        );
-    }
-    let _ = writeln!(out, "group           grains type {}", grain_list.join(" "));
-    for (t, d) in types.grain.iter().zip(&g.diameters) {
-        let _ = writeln!(out, "set             type {t} diameter {}", num(*d));
-    }
-    let speed = (scene.gravity * scene.large_diameter()).sqrt();
-    let mut vel = Vec::new();
-    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-        if !derived.slab && *axis == "z" {
-            vel.push("NULL".to_string());
-            continue;
-        }
-        let _ = writeln!(
-            out,
-            "variable        v{axis}0 atom {}*random(-1,1,{})",
-            num(speed),
-            prime_seed(layout.seed, 10 + k as u64)
-        );
-        vel.push(format!("v_v{axis}0"));
-    }
-    let gvec = if derived.slab { "0 0 -1" } else { "0 -1 0" };
-    let integrator = if g.rotation { "nve/sphere" } else { "nve" };
-    let _ = writeln!(
-        out,
-        "set             group grains {} {}\n\
-         velocity        grains set {}\n\n\
-         fix             gravity grains gravity {} vector {gvec}\n\
-         fix             integrate grains {integrator}",
-        density_keyword(manifest.engine, derived),
-        num(g.density),
-        vel.join(" "),
-        num(scene.gravity),
-    );
-    walls(out, scene, layout, derived, manifest, types);
-    if !derived.slab {
-        let _ = writeln!(out, "fix             twod all enforce2d");
-    }
-    let _ = writeln!(
-        out,
-        "\nthermo_style    custom step atoms ke cpu\n\
-         thermo_modify   norm no lost warn\n\
-         thermo          {}\n\
-         run             {}\n",
-        manifest.thermo_every, layout.settle_steps
-    );
-}
-
-fn place_plough(
-    out: &mut String,
-    scene: &Scene,
-    layout: &Layout,
-    derived: &Derived,
-    manifest: &Manifest,
-    types: &AtomTypes,
-) {
-    let p = &scene.plough;
-    let vertical = if derived.slab { "z" } else { "y" };
-    let _ = writeln!(
-        out,
-        "# The plough: discs of diameter {} at spacing {} from the tip back along the face\n\
-         # (alpha = {} deg), the tip {} below the settled surface. The surface is measured from\n\
-         # the grains, whatever their packing: twice the height of the centre of mass of the\n\
-         # grains in the middle 80% of the container (the solid of a uniformly packed bed has\n\
-         # its centroid at half its height; the built-in DEM's solid-fraction estimate agrees\n\
-         # to about a grain radius). The tip is a constant, taken now, before grains under the\n\
-         # blade are deleted.\n\
-         region          bulk block {} {} INF INF INF INF units box\n\
-         group           bulk region bulk\n\
-         variable        surface equal 2*xcm(bulk,{vertical})\n\
-         variable        tip_now equal v_surface-{}\n\
-         variable        tip equal ${{tip_now}}\n\
-         print           \"espm: bed surface ${{surface}}, tip ${{tip}}\"\n\
-         group           bulk delete",
-        num(derived.disc_diameter),
-        num(derived.disc_spacing),
-        num(p.angle_deg),
-        num(p.depth),
-        num(0.1 * layout.length),
-        num(0.9 * layout.length),
-        num(p.depth),
-    );
-    // The mesh model keeps only a marker at the tip; the plate does the ploughing.
-    let mesh = manifest.plough_model == PloughModel::Mesh;
-    let (discs, rows) = if mesh {
-        (&derived.discs[..1], &derived.rows[..1])
-    } else {
-        (&derived.discs[..], &derived.rows[..])
-    };
-    for (dx, dv) in discs {
-        for y in rows {
-            let x = num(layout.tip_x0 + dx);
-            let pos = if derived.slab {
-                format!("{x} {} {}", num(*y), num(*dv))
-            } else {
-                format!("{x} {} 0.0", num(*dv))
-            };
-            let _ = writeln!(
-                out,
-                "create_atoms    {} single {pos} units box",
-                types.plough
-            );
-        }
-    }
-    let disc_mass = PLOUGH_MASS_RATIO
-        * super::contact::grain_mass(scene.grains.density, scene.large_diameter(), derived.slab);
-    let disc_density =
-        disc_mass / super::contact::grain_mass(1.0, derived.disc_diameter, derived.slab);
-    let shift = if derived.slab {
-        "0 0 ${tip}"
-    } else {
-        "0 ${tip} 0"
-    };
-    let _ = writeln!(
-        out,
-        "group           plough type {pt}\n\
-         set             type {pt} diameter {}\n\
-         set             type {pt} {} {}\n\
-         displace_atoms  plough move {shift} units box\n\
-         neigh_modify    exclude type {pt} {pt}",
-        num(derived.disc_diameter),
-        density_keyword(manifest.engine, derived),
-        num(disc_density),
-        pt = types.plough,
-    );
-    clear_under_blade(out, scene, layout, derived);
-    if mesh {
-        let stl = manifest
-            .mesh_file
-            .as_deref()
-            .expect("mesh model has a file");
-        let excludes: String = types
-            .grain
-            .iter()
-            .map(|t| format!("neigh_modify    exclude type {} {t}\n", types.plough))
-            .collect();
-        let a = scene.plough.angle_deg.to_radians();
-        let mark = MARKER_SIZE * scene.large_diameter();
-        let (mark_d, mark_off) = (num(mark), num(2.0 * mark));
-        let (mx, mv) = (-2.0 * mark * a.sin(), -2.0 * mark * a.cos());
-        let mark_move = if derived.slab {
-            format!("{} 0 {}", num(mx), num(mv))
-        } else {
-            format!("{} {} 0", num(mx), num(mv))
-        };
-        let _ = writeln!(
-            out,
-            "# Mesh model: one marker atom at the tip, touching nothing; the plate {stl} ploughs.\n\
-             # The marker, of diameter {mark_d}, sits {mark_off} behind the plate's lower edge (on the\n\
-             # plate itself its contact normal is undefined: NaN forces).\n\
-             set             group plough diameter {mark_d}\n\
-             displace_atoms  plough move {mark_move} units box\n\
-             {excludes}\
-             fix             plate all mesh/surface/stress file {stl} type {pt} move {shift}\n\
-             fix             plate_wall grains wall/gran model hooke/stiffness tangential history mesh n_meshes 1 meshes plate",
-            pt = types.plough,
-        );
-    }
-    let _ = writeln!(out, "run             {}\n", layout.rest_steps);
 }
 
 /// Diameter of the mesh model's tip marker over d_max; it sits two diameters behind the plate.
