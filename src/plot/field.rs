@@ -14,7 +14,7 @@
 //! cannot show, and one rule for every map keeps them comparable.
 
 use super::legend::{self, Entry, Sample};
-use super::{Areas, DrawResult, FONT, Figure, Labels, Segment, cell, render_at};
+use super::{Areas, AreasResult, DrawResult, FONT, Labels, Legended, Segment, cell, render_at};
 use crate::grid::Grid;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -291,22 +291,8 @@ fn clip(
 /// Colours of the overlays, in order (the free surface, the yield boundary).
 const OVERLAY_COLOURS: [RGBColor; 3] = [RGBColor(255, 0, 255), RGBColor(230, 0, 0), CYAN];
 
-impl Figure for FieldMap<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
-    where
-        DB::ErrorType: 'static,
-    {
-        let areas = self.draw_areas(root)?;
-        debug_assert!(areas.apart(), "the legend lies over the data: {areas:?}");
-        Ok(())
-    }
-}
-
-impl FieldMap<'_> {
-    fn draw_areas<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-    ) -> Result<Areas, Box<dyn std::error::Error>>
+impl Legended for FieldMap<'_> {
+    fn draw_areas<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> AreasResult
     where
         DB::ErrorType: 'static,
     {
@@ -381,7 +367,9 @@ impl FieldMap<'_> {
             legend: legend_area.get_pixel_range(),
         })
     }
+}
 
+impl FieldMap<'_> {
     fn draw_bar<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,

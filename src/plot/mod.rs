@@ -59,6 +59,8 @@ fn ensure_font() {
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
+/// Where a [`Legended`] figure's data and legend went, or why it could not be drawn.
+type AreasResult = Result<Areas, Box<dyn std::error::Error>>;
 
 /// A rectangle of pixels: (x range, y range), y downwards.
 type PixelRect = (std::ops::Range<i32>, std::ops::Range<i32>);
@@ -68,6 +70,25 @@ trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static;
+}
+
+/// A figure with its legend in an area of its own: drawing it says where the data and the
+/// legend went, and a debug build checks that they share no pixel.
+trait Legended {
+    fn draw_areas<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> AreasResult
+    where
+        DB::ErrorType: 'static;
+}
+
+impl<T: Legended> Figure for T {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        let areas = self.draw_areas(root)?;
+        debug_assert!(areas.apart(), "the legend lies over the data: {areas:?}");
+        Ok(())
+    }
 }
 
 /// Draws `fig` onto a PNG and an SVG backend of the usual size.
@@ -128,15 +149,7 @@ pub fn lines(stem: &Path, labels: &Labels, series: &[Series]) -> anyhow::Result<
             [p.1 - e, p.1 + e]
         })
     }));
-    render(
-        stem,
-        &LineFigure {
-            labels,
-            series,
-            xs,
-            ys,
-        },
-    )
+    render(stem, &XyFigure::over(labels, series, xs, ys))
 }
 
 /// Splits `root` into the chart's area and a legend column on its right wide enough for the
@@ -208,25 +221,49 @@ impl Areas {
     }
 }
 
-struct LineFigure<'a> {
+/// An x–y chart of `series` over [xs] × [ys] with a legend column on its right: a line chart
+/// (`S` = [`Series`]) or a labelled scatter plot (`S` = [`Labelled`]).
+struct XyFigure<'a, S> {
     labels: &'a Labels,
-    series: &'a [Series],
+    series: &'a [S],
     xs: (f64, f64),
     ys: (f64, f64),
 }
 
-impl Figure for LineFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+impl<'a, S> XyFigure<'a, S> {
+    fn over(labels: &'a Labels, series: &'a [S], xs: (f64, f64), ys: (f64, f64)) -> Self {
+        XyFigure {
+            labels,
+            series,
+            xs,
+            ys,
+        }
+    }
+
+    /// Fills `root` white, splits off the legend column for `entries`, draws the axes, the
+    /// data by `plot`, then the legend.
+    fn draw_with<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        entries: &[Entry],
+        plot: impl FnOnce(&mut XyChart<'_, DB>) -> DrawResult,
+    ) -> AreasResult
     where
         DB::ErrorType: 'static,
     {
-        let areas = self.draw_areas(root)?;
-        debug_assert!(areas.apart(), "the legend lies over the data: {areas:?}");
-        Ok(())
+        root.fill(&WHITE)?;
+        let (area, legend_area) = with_legend_column(root, entries);
+        let mut chart = xy_chart(&area, self.labels, self.xs, self.ys)?;
+        plot(&mut chart)?;
+        legend::draw(&legend_area, entries)?;
+        Ok(Areas {
+            plot: chart.plotting_area().get_pixel_range(),
+            legend: legend_area.get_pixel_range(),
+        })
     }
 }
 
-impl LineFigure<'_> {
+impl XyFigure<'_, Series> {
     fn entries(&self) -> Vec<Entry> {
         let colours = PALETTE.iter().cycle();
         let entry = |(s, c): (&Series, &RGBColor)| Entry {
@@ -239,43 +276,37 @@ impl LineFigure<'_> {
         };
         self.series.iter().zip(colours).map(entry).collect()
     }
+}
 
-    fn draw_areas<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-    ) -> Result<Areas, Box<dyn std::error::Error>>
+impl Legended for XyFigure<'_, Series> {
+    fn draw_areas<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> AreasResult
     where
         DB::ErrorType: 'static,
     {
-        let LineFigure {
-            labels,
-            series,
-            xs,
-            ys,
-        } = *self;
-        root.fill(&WHITE)?;
-        let entries = self.entries();
-        let (area, legend_area) = with_legend_column(root, &entries);
-        let mut chart = xy_chart(&area, labels, xs, ys)?;
-        for (k, s) in series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
-            if !s.markers_only {
-                chart.draw_series(LineSeries::new(
-                    s.points.iter().copied(),
-                    colour.stroke_width(2),
-                ))?;
+        self.draw_with(root, &self.entries(), |chart| {
+            for (k, s) in self.series.iter().enumerate() {
+                let colour = PALETTE[k % PALETTE.len()];
+                if !s.markers_only {
+                    chart.draw_series(LineSeries::new(
+                        s.points.iter().copied(),
+                        colour.stroke_width(2),
+                    ))?;
+                }
+                chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
+                if let Some(err) = &s.errors {
+                    chart.draw_series(s.points.iter().zip(err).map(|(p, e)| {
+                        ErrorBar::new_vertical(
+                            p.0,
+                            p.1 - e,
+                            p.1,
+                            p.1 + e,
+                            colour.stroke_width(1),
+                            8,
+                        )
+                    }))?;
+                }
             }
-            chart.draw_series(s.points.iter().map(|p| Circle::new(*p, 4, colour.filled())))?;
-            if let Some(err) = &s.errors {
-                chart.draw_series(s.points.iter().zip(err).map(|(p, e)| {
-                    ErrorBar::new_vertical(p.0, p.1 - e, p.1, p.1 + e, colour.stroke_width(1), 8)
-                }))?;
-            }
-        }
-        legend::draw(&legend_area, &entries)?;
-        Ok(Areas {
-            plot: chart.plotting_area().get_pixel_range(),
-            legend: legend_area.get_pixel_range(),
+            Ok(())
         })
     }
 }
@@ -287,40 +318,19 @@ pub fn scatter(stem: &Path, labels: &Labels, series: &[Labelled]) -> anyhow::Res
     // room on the right and at the top for the points' labels
     let xs = (xs.0, xs.1 + 0.15 * (xs.1 - xs.0));
     let ys = (ys.0, ys.1 + 0.05 * (ys.1 - ys.0));
-    render(
-        stem,
-        &ScatterFigure {
-            labels,
-            series,
-            xs,
-            ys,
-        },
-    )
+    render(stem, &XyFigure::over(labels, series, xs, ys))
 }
 
 /// Labelled points of one scatter series: (x, y, label).
 type Labelled = (String, Vec<(f64, f64, String)>);
 
-struct ScatterFigure<'a> {
-    labels: &'a Labels,
-    series: &'a [Labelled],
-    xs: (f64, f64),
-    ys: (f64, f64),
-}
-
-impl Figure for ScatterFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+impl Legended for XyFigure<'_, Labelled> {
+    fn draw_areas<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> AreasResult
     where
         DB::ErrorType: 'static,
     {
-        let ScatterFigure {
-            labels,
-            series,
-            xs,
-            ys,
-        } = *self;
-        root.fill(&WHITE)?;
-        let entries: Vec<Entry> = series
+        let entries: Vec<Entry> = self
+            .series
             .iter()
             .zip(PALETTE.iter().cycle())
             .map(|((name, _), c)| Entry {
@@ -328,21 +338,21 @@ impl Figure for ScatterFigure<'_> {
                 sample: Sample::Marker(*c),
             })
             .collect();
-        let (area, legend_area) = with_legend_column(root, &entries);
-        let mut chart = xy_chart(&area, labels, xs, ys)?;
-        for (k, (_, pts)) in series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
-            chart.draw_series(
-                pts.iter()
-                    .map(|p| Circle::new((p.0, p.1), 5, colour.filled())),
-            )?;
-            // labels beside their markers (8 px right, 16 px up), not on them
-            chart.draw_series(pts.iter().map(|p| {
-                EmptyElement::at((p.0, p.1))
-                    + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
-            }))?;
-        }
-        legend::draw(&legend_area, &entries)
+        self.draw_with(root, &entries, |chart| {
+            for (k, (_, pts)) in self.series.iter().enumerate() {
+                let colour = PALETTE[k % PALETTE.len()];
+                chart.draw_series(
+                    pts.iter()
+                        .map(|p| Circle::new((p.0, p.1), 5, colour.filled())),
+                )?;
+                // labels beside their markers (8 px right, 16 px up), not on them
+                chart.draw_series(pts.iter().map(|p| {
+                    EmptyElement::at((p.0, p.1))
+                        + Text::new(p.2.clone(), (8, -16), (FONT, 13).into_font().color(&colour))
+                }))?;
+            }
+            Ok(())
+        })
     }
 }
 
@@ -373,12 +383,7 @@ mod tests {
             x: "x".into(),
             y: "y".into(),
         };
-        let fig = LineFigure {
-            labels: &labels,
-            series: &series,
-            xs: (0.0, 1.0),
-            ys: (0.0, 2.0),
-        };
+        let fig = XyFigure::over(&labels, &series, (0.0, 1.0), (0.0, 2.0));
         let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
         let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
         let areas = fig.draw_areas(&root).unwrap();
