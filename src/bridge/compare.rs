@@ -176,31 +176,15 @@ mod tests {
     #[test]
     fn strain_rates_respect_the_valid_masks() {
         let g = grid(0, 0, 2, 1);
+        // D_xx from `dxx` at X = 0 and h, D_yy = 1, D_xy = 0; the mask set apart from the values.
         let k = |dxx: [f64; 2], valid: [bool; 2]| {
-            let z = vec![0.0; 2];
-            Kinematics {
-                grid: g,
-                t: 0.0,
-                valid: valid.to_vec(),
-                face_layer: vec![false; valid.len()],
-                vx: z.clone(),
-                vy: z.clone(),
-                lxx: z.clone(),
-                lxy: z.clone(),
-                lyx: z.clone(),
-                lyy: z.clone(),
-                dxx: dxx.to_vec(),
-                dxy: z.clone(),
-                dyy: vec![1.0, 1.0],
-                dnorm: z.clone(),
-                dilatation: z.clone(),
-                spin: z.clone(),
-                dnn: z.clone(),
-                dtt: z.clone(),
-                dnt: z.clone(),
-                ax: z.clone(),
-                ay: z,
-            }
+            let node = |x: f64, _| {
+                let lxx = dxx[(x / g.h).round() as usize];
+                Some(([0.0; 2], [[lxx, 0.0], [0.0, 1.0]], [0.0; 2]))
+            };
+            let mut k = Kinematics::filled(g, 0.0, 90.0, node);
+            k.valid = valid.to_vec();
+            k
         };
         let a = k([1.0, 5.0], [true, false]);
         let b = k([1.0, -5.0], [true, true]);
