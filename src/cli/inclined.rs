@@ -17,12 +17,7 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Directory for the dumps (`DIR/thetaNN/dumps`) and the outputs.
-    #[arg(
-        short = 'o',
-        long = "out",
-        value_name = "DIR",
-        default_value = "espm-inclined"
-    )]
+    #[arg(short, long, value_name = "DIR", default_value = "espm-inclined")]
     pub out: PathBuf,
     /// An inclined-plane scene (default: the embedded one, l = 20 d, h ≈ 20 d, φ measured).
     #[arg(long)]

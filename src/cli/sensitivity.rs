@@ -1,15 +1,13 @@
 //! `espm-post sensitivity SCENE --vary mu=0.1,0.3,0.5,1 [--line-y Y] [-o DIR]`: the strain
 //! rates along a line for several μ, d scales or v_c, and e_rel (eq. 4.5; Figs. 10–12).
 
-use super::study_common::{AveragingArgs, RunArgs, load_scene};
+use super::study_common::{StudyArgs, print_written};
 use crate::studies::sensitivity::{SensitivityPlan, parse_vary, sensitivity};
 use std::path::PathBuf;
 
 /// Arguments of `sensitivity`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The scene: a file, or an embedded scene's name (`demo`, `paper`; `espm-post scene NAME`).
-    pub scene: String,
     /// NAME=V1,V2,…: `mu` (inter-grain friction), `d` (scale of the grain diameters) or `vc`
     /// (ploughing speed, length per time unit).
     #[arg(long)]
@@ -22,32 +20,28 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true, value_parser = super::values::finite)]
     pub line_x_max: Option<f64>,
     /// Output directory (runs in DIR/runs/LABEL/).
-    #[arg(short = 'o', long = "out", default_value = "sensitivity")]
+    #[arg(short, long, default_value = "sensitivity")]
     pub out: PathBuf,
     #[command(flatten)]
-    pub run: RunArgs,
-    #[command(flatten)]
-    pub averaging: AveragingArgs,
+    pub study: StudyArgs,
 }
 
 /// Runs `sensitivity`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (axis, values) = parse_vary(&args.vary)?;
     let plan = SensitivityPlan {
-        scene: load_scene(&args.scene)?,
+        scene: args.study.scene()?,
         axis,
         values,
         line_y: args.line_y,
         line_x_max: args.line_x_max,
         out: args.out,
-        opts: args.run.options(),
-        avg: args.averaging.averaging(false),
+        opts: args.study.run.options(),
+        avg: args.study.averaging(),
     };
-    let result = args.run.install(|| sensitivity(&plan))?;
+    let result = args.study.run.install(|| sensitivity(&plan))?;
     println!("strain rates along Y = {}", result.line_y);
     print!("{}", result.erel.to_markdown()?);
-    for o in &result.outputs {
-        println!("wrote {}", o.display());
-    }
+    print_written(&result.outputs);
     Ok(())
 }

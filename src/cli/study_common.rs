@@ -5,6 +5,32 @@ use crate::dem::RunOptions;
 use crate::scene::Scene;
 use crate::studies::post::Averaging;
 use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// What the study commands that run the DEM share (`sensitivity`, `sweep`, `tradeoff`),
+/// flattened after each command's own arguments: the scene, the runs' options and the frames
+/// averaged (developing-flow windows).
+#[derive(Debug, Clone, clap::Args)]
+pub struct StudyArgs {
+    /// The scene: a file, or an embedded scene's name (`demo`, `paper`; `espm-post scene NAME`).
+    pub scene: String,
+    #[command(flatten)]
+    pub run: RunArgs,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
+}
+
+impl StudyArgs {
+    /// The scene ([`load_scene`]).
+    pub fn scene(&self) -> anyhow::Result<Scene> {
+        load_scene(&self.scene)
+    }
+
+    /// The averaging: developing-flow windows from `--from-time`.
+    pub fn averaging(&self) -> Averaging {
+        self.averaging.averaging(false)
+    }
+}
 
 /// Options of the DEM runs of a study.
 #[derive(Debug, Clone, clap::Args)]
@@ -58,4 +84,11 @@ impl AveragingArgs {
 /// The scene at `arg`: a file or an embedded scene's name ([`crate::scene::resolve`]).
 pub fn load_scene(arg: &str) -> anyhow::Result<Scene> {
     Ok(crate::scene::resolve(arg)?)
+}
+
+/// Prints `wrote PATH` for each of a command's outputs.
+pub fn print_written(outputs: &[PathBuf]) {
+    for o in outputs {
+        println!("wrote {}", o.display());
+    }
 }

@@ -2,7 +2,7 @@
 //! --grids 0.25,0.5,1`: the force against β (Fig. 15) or the grid spacing h (Appendix A),
 //! post-processing an existing dump directory again (see `studies::knobs`).
 
-use super::study_common::AveragingArgs;
+use super::study_common::{AveragingArgs, print_written};
 use crate::studies::knobs::{Knob, KnobPlan, knob_study};
 use std::path::PathBuf;
 
@@ -70,8 +70,6 @@ fn run(dir: PathBuf, c: Common, knob: Knob, values: Vec<f64>) -> anyhow::Result<
     };
     let study = knob_study(&plan)?;
     print!("{}", study.table.to_markdown()?);
-    for o in &study.outputs {
-        println!("wrote {}", o.display());
-    }
+    print_written(&study.outputs);
     Ok(())
 }

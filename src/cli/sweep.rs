@@ -1,42 +1,36 @@
 //! `espm-post sweep SCENE --speeds 0.5,1,2,5,10,20 [-o DIR]`: forces against the ploughing
 //! speed (paper Fig. 17), one built-in DEM run per speed (see `studies::sweep`).
 
-use super::study_common::{AveragingArgs, RunArgs, load_scene};
+use super::study_common::{StudyArgs, print_written};
 use crate::studies::sweep::{SweepPlan, sweep};
 use std::path::PathBuf;
 
 /// Arguments of `sweep`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The scene: a file, or an embedded scene's name (`demo`, `paper`; `espm-post scene NAME`).
-    pub scene: String,
     /// Ploughing speeds v_c, length per time unit, comma-separated or repeated.
     #[arg(long, value_delimiter = ',', num_args = 1.., default_value = "0.5,1,2,5,10,20", value_parser = super::values::positive)]
     pub speeds: Vec<f64>,
     /// Output directory (runs in DIR/runs/vcV/).
-    #[arg(short = 'o', long = "out", value_name = "DIR", default_value = "sweep")]
+    #[arg(short, long, value_name = "DIR", default_value = "sweep")]
     pub out: PathBuf,
     #[command(flatten)]
-    pub run: RunArgs,
-    #[command(flatten)]
-    pub averaging: AveragingArgs,
+    pub study: StudyArgs,
 }
 
 /// Runs `sweep`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let scene = load_scene(&args.scene)?;
+    let scene = args.study.scene()?;
     let plan = SweepPlan {
         speeds: args.speeds,
         scene,
         out: args.out,
-        opts: args.run.options(),
-        avg: args.averaging.averaging(false),
+        opts: args.study.run.options(),
+        avg: args.study.averaging(),
     };
-    let result = args.run.install(|| sweep(&plan))?;
+    let result = args.study.run.install(|| sweep(&plan))?;
     print!("{}", result.table.to_markdown()?);
     println!("√(2gH) = {:.3}", result.v_star);
-    for o in &result.outputs {
-        println!("wrote {}", o.display());
-    }
+    print_written(&result.outputs);
     Ok(())
 }

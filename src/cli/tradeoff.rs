@@ -1,15 +1,13 @@
 //! `espm-post tradeoff SCENE [-o DIR]`: CPU cost against the force's deviation from the finest
 //! run, over grain size, travel, frames and grid (see `studies::tradeoff`).
 
-use super::study_common::{AveragingArgs, RunArgs, load_scene};
+use super::study_common::{StudyArgs, print_written};
 use crate::studies::tradeoff::{TradeoffPlan, tradeoff};
 use std::path::PathBuf;
 
 /// Arguments of `tradeoff`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The scene: a file, or an embedded scene's name (`demo`, `paper`; `espm-post scene NAME`).
-    pub scene: String,
     /// Scales of the grain diameters (× the scene's); the smallest is the reference.
     #[arg(long, value_delimiter = ',', num_args = 1.., default_value = "1.5,1.25,1", value_parser = super::values::positive)]
     pub scales: Vec<f64>,
@@ -23,35 +21,26 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "1", value_parser = super::values::positive)]
     pub grids: Vec<f64>,
     /// Output directory (runs in DIR/runs/, beds in DIR/beds/).
-    #[arg(
-        short = 'o',
-        long = "out",
-        value_name = "DIR",
-        default_value = "tradeoff"
-    )]
+    #[arg(short, long, value_name = "DIR", default_value = "tradeoff")]
     pub out: PathBuf,
     #[command(flatten)]
-    pub run: RunArgs,
-    #[command(flatten)]
-    pub averaging: AveragingArgs,
+    pub study: StudyArgs,
 }
 
 /// Runs `tradeoff`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let plan = TradeoffPlan {
-        scene: load_scene(&args.scene)?,
+        scene: args.study.scene()?,
         scales: args.scales,
         travels: args.travels,
         frames: args.frames,
         grids: args.grids,
         out: args.out,
-        opts: args.run.options(),
-        avg: args.averaging.averaging(false),
+        opts: args.study.run.options(),
+        avg: args.study.averaging(),
     };
-    let result = args.run.install(|| tradeoff(&plan))?;
+    let result = args.study.run.install(|| tradeoff(&plan))?;
     print!("{}\n{}", result.table.to_markdown()?, result.answer);
-    for o in &result.outputs {
-        println!("wrote {}", o.display());
-    }
+    print_written(&result.outputs);
     Ok(())
 }
