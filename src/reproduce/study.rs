@@ -28,7 +28,7 @@ use crate::studies::sensitivity::{
 };
 use crate::studies::short;
 use crate::studies::table::{Cell, Table};
-use crate::studies::variant::{Variant, vary};
+use crate::studies::variant::vary;
 use std::path::Path;
 
 const COMPONENTS: [&str; 3] = ["D_xx", "D_yy", "D_xy"];
@@ -122,17 +122,6 @@ fn flattest(
         .min_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
 }
 
-/// The variant of `axis` at `v` (as `studies::sensitivity` makes it).
-fn axis_variant(axis: Axis, v: f64) -> Variant {
-    let mut var = Variant::default();
-    match axis {
-        Axis::Mu => var.friction = Some(v),
-        Axis::D => var.diameter_scale = v,
-        Axis::Vc => var.speed = Some(v),
-    }
-    var
-}
-
 /// A sensitivity study on the store's runs: the links made, then `studies::sensitivity`.
 fn strain_study(
     store: &Store,
@@ -143,7 +132,7 @@ fn strain_study(
 ) -> anyhow::Result<crate::studies::sensitivity::Sensitivity> {
     for &v in values {
         let label = format!("{}{}", axis.name(), short(v));
-        let scene = vary(base, &axis_variant(axis, v), &label)?;
+        let scene = vary(base, &axis.variant(v), &label)?;
         store.link(dir, &label, &scene)?;
     }
     sensitivity(&SensitivityPlan {

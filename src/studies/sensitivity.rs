@@ -60,7 +60,8 @@ impl Axis {
         }
     }
 
-    fn variant(self, v: f64) -> Variant {
+    /// The scene's move to `v` along this axis.
+    pub fn variant(self, v: f64) -> Variant {
         let mut var = Variant::default();
         match self {
             Axis::Mu => var.friction = Some(v),
