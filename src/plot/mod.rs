@@ -41,6 +41,29 @@ pub struct Series {
     pub markers_only: bool,
 }
 
+impl Series {
+    /// A line through `points`, without error bars.
+    pub fn line(label: String, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label,
+            points,
+            errors: None,
+            markers_only: false,
+        }
+    }
+
+    /// The mean over several lines at each point, with their spread as error bars (markers
+    /// only): `mean ± spread`.
+    pub fn mean_spread(points: Vec<(f64, f64)>, spread: Vec<f64>) -> Series {
+        Series {
+            label: "mean ± spread".into(),
+            points,
+            errors: Some(spread),
+            markers_only: true,
+        }
+    }
+}
+
 /// Axis labels and title of a chart (labels carry their units).
 #[derive(Debug, Clone)]
 pub struct Labels {

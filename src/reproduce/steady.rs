@@ -106,22 +106,18 @@ pub fn run(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
         let mut series: Vec<Series> = picks
             .iter()
             .zip(&tips)
-            .map(|(&w, t)| Series {
-                label: format!("tip at x = {t:.0}"),
-                points: nodes
+            .map(|(&w, t)| {
+                let points = nodes
                     .iter()
                     .map(|&k| (g.x(k % g.nx), component(&kins[w], c)[k]))
-                    .collect(),
-                errors: None,
-                markers_only: false,
+                    .collect();
+                Series::line(format!("tip at x = {t:.0}"), points)
             })
             .collect();
-        series.push(Series {
-            label: "mean ± spread".into(),
-            points: xs.iter().copied().zip(means[c].iter().copied()).collect(),
-            errors: Some(sd[c].clone()),
-            markers_only: true,
-        });
+        series.push(Series::mean_spread(
+            xs.iter().copied().zip(means[c].iter().copied()).collect(),
+            sd[c].clone(),
+        ));
         let sym = ["V_x", "V_y"][c];
         let labels = Labels {
             title: format!(

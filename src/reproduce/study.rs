@@ -572,14 +572,12 @@ fn profiles(
         let series: Vec<Series> = runs
             .iter()
             .zip(["no rotation", "rotation"])
-            .map(|(r, label)| Series {
-                label: label.into(),
-                points: nodes
+            .map(|(r, label)| {
+                let points = nodes
                     .iter()
                     .filter_map(|&k| comp(r, c)[k].map(|v| (x(k), v)))
-                    .collect(),
-                errors: None,
-                markers_only: false,
+                    .collect();
+                Series::line(label.into(), points)
             })
             .collect();
         let labels = Labels {

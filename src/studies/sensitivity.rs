@@ -379,29 +379,15 @@ fn plots(
     };
     let mut out = Vec::new();
     for (c, name) in COMPONENTS.iter().enumerate() {
+        let along = |column: String| xs.iter().copied().zip(col(&column)).collect();
         let mut series: Vec<Series> = runs
             .iter()
-            .map(|r| Series {
-                label: r.label.clone(),
-                points: xs
-                    .iter()
-                    .copied()
-                    .zip(col(&format!("{name}{per}_{}", r.label)))
-                    .collect(),
-                errors: None,
-                markers_only: false,
-            })
+            .map(|r| Series::line(r.label.clone(), along(format!("{name}{per}_{}", r.label))))
             .collect();
-        series.push(Series {
-            label: "mean ± spread".into(),
-            points: xs
-                .iter()
-                .copied()
-                .zip(col(&format!("mean_{name}{per}")))
-                .collect(),
-            errors: Some(col(&format!("spread_{name}{per}"))),
-            markers_only: true,
-        });
+        series.push(Series::mean_spread(
+            along(format!("mean_{name}{per}")),
+            col(&format!("spread_{name}{per}")),
+        ));
         let sym = ["D_xx", "D_xy", "D_yy"][c];
         let labels = Labels {
             title: format!(
@@ -427,16 +413,12 @@ fn plots(
         .iter()
         .map(|c| {
             let e = erel.column(&format!("line_erel_{c}")).unwrap_or_default();
-            Series {
-                label: format!("e_rel of D_{} along Y = {line_y}", &c[1..]),
-                points: vals
-                    .iter()
-                    .zip(e)
-                    .filter_map(|(v, e)| e.map(|e| (*v, e)))
-                    .collect(),
-                errors: None,
-                markers_only: false,
-            }
+            let points = vals
+                .iter()
+                .zip(e)
+                .filter_map(|(v, e)| e.map(|e| (*v, e)))
+                .collect();
+            Series::line(format!("e_rel of D_{} along Y = {line_y}", &c[1..]), points)
         })
         .collect();
     let labels = Labels {
