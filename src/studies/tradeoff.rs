@@ -81,47 +81,37 @@ pub fn coarse_set(plan: &TradeoffPlan) -> Result<Vec<Coarse>, StudyError> {
         diameter_scale: fine,
         ..Variant::default()
     };
-    let mut set = vec![Coarse {
-        label: format!("finest (d x{})", short(fine)),
-        variant: base,
+    // A DEM variant, post-processed on the scene's grid from its own dumps.
+    let run = |label: String, variant: Variant| Coarse {
+        label,
+        variant,
         grid: h,
         dumps_of: None,
-    }];
+    };
+    let mut set = vec![run(format!("finest (d x{})", short(fine)), base)];
     let mut scales = plan.scales.clone();
     scales.sort_by(|a, b| b.total_cmp(a));
     scales.dedup();
     for &s in scales.iter().filter(|&&s| s != fine) {
-        set.push(Coarse {
-            label: format!("d x{}", short(s)),
-            variant: Variant {
-                diameter_scale: s,
-                ..base
-            },
-            grid: h,
-            dumps_of: None,
-        });
+        let variant = Variant {
+            diameter_scale: s,
+            ..base
+        };
+        set.push(run(format!("d x{}", short(s)), variant));
     }
     for &t in &plan.travels {
-        set.push(Coarse {
-            label: format!("travel x{}", short(t)),
-            variant: Variant {
-                travel: Some(plan.scene.dem.travel * t),
-                ..base
-            },
-            grid: h,
-            dumps_of: None,
-        });
+        let variant = Variant {
+            travel: Some(plan.scene.dem.travel * t),
+            ..base
+        };
+        set.push(run(format!("travel x{}", short(t)), variant));
     }
     for &f in &plan.frames {
-        set.push(Coarse {
-            label: format!("frames /{}", short(f)),
-            variant: Variant {
-                frame_factor: f,
-                ..base
-            },
-            grid: h,
-            dumps_of: None,
-        });
+        let variant = Variant {
+            frame_factor: f,
+            ..base
+        };
+        set.push(run(format!("frames /{}", short(f)), variant));
     }
     for &g in plan.grids.iter().filter(|&&g| g != h) {
         set.push(Coarse {
