@@ -319,27 +319,59 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// Bodies for a list: their positions, radii, 1/m (0 for driven bodies) and drive flags.
+    struct Bodies {
+        pos: Vec<[f64; 2]>,
+        radius: Vec<f64>,
+        inv_mass: Vec<f64>,
+        driven: Vec<bool>,
+    }
+
+    impl Bodies {
+        /// `n` bodies at random in [0, w) × [0, h) (seeded), of radius `radius(i)`, driven
+        /// where `driven(i)`.
+        fn random(
+            seed: u64,
+            n: usize,
+            (w, h): (f64, f64),
+            radius: impl Fn(usize) -> f64,
+            driven: impl Fn(usize) -> bool,
+        ) -> Bodies {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let pos = (0..n)
+                .map(|_| [rng.random_range(0.0..w), rng.random_range(0.0..h)])
+                .collect();
+            let driven: Vec<bool> = (0..n).map(driven).collect();
+            let inv_mass = driven.iter().map(|&d| if d { 0.0 } else { 1.0 }).collect();
+            Bodies {
+                pos,
+                radius: (0..n).map(radius).collect(),
+                inv_mass,
+                driven,
+            }
+        }
+
+        /// The list's input over these bodies, with a skin of 0.1.
+        fn input(&self, history: bool, period: Option<f64>) -> BuildInput<'_> {
+            BuildInput {
+                pos: &self.pos,
+                radius: &self.radius,
+                inv_mass: &self.inv_mass,
+                driven: &self.driven,
+                skin: 0.1,
+                history,
+                period,
+            }
+        }
+    }
+
     /// The list against a brute-force search, walls or periodic in x.
     fn check_against_brute_force(period: Option<f64>) {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let n = 500;
-        let pos: Vec<[f64; 2]> = (0..n)
-            .map(|_| [rng.random_range(0.0..20.0), rng.random_range(0.0..10.0)])
-            .collect();
-        let radius: Vec<f64> = (0..n)
-            .map(|i| if i % 2 == 0 { 0.335 } else { 0.235 })
-            .collect();
-        let driven: Vec<bool> = (0..n).map(|i| i % 7 == 0).collect();
-        let inv_mass: Vec<f64> = (0..n).map(|i| if driven[i] { 0.0 } else { 1.0 }).collect();
-        let input = BuildInput {
-            pos: &pos,
-            radius: &radius,
-            inv_mass: &inv_mass,
-            driven: &driven,
-            skin: 0.1,
-            history: false,
-            period,
-        };
+        let radius = |i: usize| if i.is_multiple_of(2) { 0.335 } else { 0.235 };
+        let bodies = Bodies::random(7, n, (20.0, 10.0), radius, |i| i.is_multiple_of(7));
+        let input = bodies.input(false, period);
+        let (pos, radius, driven) = (&bodies.pos, &bodies.radius, &bodies.driven);
         let mut rows = Rows::default();
         let none = NeighbourList::default();
         none.rows(&[], 0..n, &input, &Cells::new(&input), &mut rows);
@@ -380,22 +412,9 @@ mod tests {
 
     #[test]
     fn rows_found_in_parts_assemble_into_the_same_list_and_carry_histories() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let n = 300;
-        let pos: Vec<[f64; 2]> = (0..n)
-            .map(|_| [rng.random_range(0.0..12.0), rng.random_range(0.0..6.0)])
-            .collect();
-        let radius = vec![0.3; n];
-        let (inv_mass, driven) = (vec![1.0; n], vec![false; n]);
-        let input = BuildInput {
-            pos: &pos,
-            radius: &radius,
-            inv_mass: &inv_mass,
-            driven: &driven,
-            skin: 0.1,
-            history: true,
-            period: None,
-        };
+        let bodies = Bodies::random(3, n, (12.0, 6.0), |_| 0.3, |_| false);
+        let input = bodies.input(true, None);
         let cells = Cells::new(&input);
         let build = |old: &NeighbourList, xi: &[f64], cuts: &[usize]| {
             let parts: Vec<Rows> = cuts
