@@ -346,7 +346,12 @@ impl<'w> Assembler<'w> {
         let rows_line = first_line + header.lines;
         let body = &bytes[header.len..];
         let start = self.sink.id.len();
-        let end = parse_rows(body, header.natoms, layout, &mut self.sink, rows_line)?;
+        let rows = RowText {
+            bytes: body,
+            n: header.natoms,
+            first_line: rows_line,
+        };
+        let end = parse_rows(rows, layout, &mut self.sink)?;
         let end = check_end(body, end, header.natoms, rows_line)?;
         if let Some((row, kind)) = bad_radius(layout, &self.sink, start) {
             return Err(ParseError::new(rows_line + (row - start) as u64, kind));
@@ -484,16 +489,19 @@ pub fn first_duplicate(ids: &[u64]) -> Option<(usize, usize)> {
     Some((earlier, later))
 }
 
-/// Parses `n` rows from the start of `bytes`; returns the position after them. The fast
-/// reader goes first; on anything unusual its rows are dropped and the checking reader
-/// parses them again, to accept what it accepts and name the line of what it rejects.
-fn parse_rows(
-    bytes: &[u8],
+/// A piece's rows as text: `n` rows from the start of `bytes`, the first on line `first_line`.
+#[derive(Clone, Copy)]
+struct RowText<'a> {
+    bytes: &'a [u8],
     n: u64,
-    layout: &Layout,
-    sink: &mut Sink,
     first_line: u64,
-) -> Result<usize, ParseError> {
+}
+
+/// Parses `rows`; returns the position after them. The fast reader goes first; on anything
+/// unusual its rows are dropped and the checking reader parses them again, to accept what it
+/// accepts and name the line of what it rejects.
+fn parse_rows(rows: RowText, layout: &Layout, sink: &mut Sink) -> Result<usize, ParseError> {
+    let RowText { bytes, n, .. } = rows;
     let fit = bytes.len() / (2 * layout.slots.len());
     sink.reserve(n.min(fit as u64) as usize);
     let before = sink.id.len();
@@ -501,18 +509,17 @@ fn parse_rows(
         return Ok(end);
     }
     sink.truncate(before);
-    checked_rows(bytes, n, layout, sink, first_line)
+    checked_rows(rows, layout, sink)
 }
 
 /// `n` rows read field by field, every field converted and checked (those of skipped
 /// columns too); the position after them, or the error of the first bad row.
-fn checked_rows(
-    bytes: &[u8],
-    n: u64,
-    layout: &Layout,
-    sink: &mut Sink,
-    first_line: u64,
-) -> Result<usize, ParseError> {
+fn checked_rows(rows: RowText, layout: &Layout, sink: &mut Sink) -> Result<usize, ParseError> {
+    let RowText {
+        bytes,
+        n,
+        first_line,
+    } = rows;
     let before = sink.id.len();
     let mut pos = 0;
     for r in 0..n {
@@ -800,7 +807,12 @@ mod tests {
         let mut fast = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
         let mut checked = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
         let end = fast_rows(body, header.natoms, &layout, &mut fast);
-        let end2 = checked_rows(body, header.natoms, &layout, &mut checked, 1);
+        let rows = RowText {
+            bytes: body,
+            n: header.natoms,
+            first_line: 1,
+        };
+        let end2 = checked_rows(rows, &layout, &mut checked);
         // The byte-wise numbers (other CPUs) take the same rows to the same values.
         let mut bytewise = Sink::new(&layout, &mut Vec::new(), &mut Default::default());
         let end3 = fast_rows_with::<Bytewise>(body, header.natoms, &layout, &mut bytewise);
