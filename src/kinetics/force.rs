@@ -250,12 +250,9 @@ pub struct DemForce {
 /// F_T = t̂·F on the face's axes, each a mean over frames with its standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SideForce {
-    pub fx: f64,
-    pub fy: f64,
-    #[serde(rename = "fn")]
-    pub f_n: f64,
-    #[serde(rename = "ft")]
-    pub f_t: f64,
+    /// The means (`fx`, `fy`, `fn`, `ft` in `forces.json`).
+    #[serde(flatten)]
+    pub force: ForceComponents,
     pub fx_stderr: f64,
     pub fy_stderr: f64,
     pub fn_stderr: f64,
@@ -286,10 +283,7 @@ impl SideForce {
         };
         let [(fx, sx), (fy, sy), (f_n, sn), (f_t, st)] = [stat(0), stat(1), stat(2), stat(3)];
         Some(SideForce {
-            fx,
-            fy,
-            f_n,
-            f_t,
+            force: ForceComponents { fx, fy, f_n, f_t },
             fx_stderr: sx,
             fy_stderr: sy,
             fn_stderr: sn,
@@ -303,21 +297,18 @@ impl SideForce {
     pub fn pooled(parts: &[SideForce]) -> Option<SideForce> {
         let p = crate::util::stats::Pooled::new(parts, |p| p.frames)?;
         Some(SideForce {
-            fx: p.mean(|p| p.fx),
-            fy: p.mean(|p| p.fy),
-            f_n: p.mean(|p| p.f_n),
-            f_t: p.mean(|p| p.f_t),
+            force: ForceComponents {
+                fx: p.mean(|p| p.force.fx),
+                fy: p.mean(|p| p.force.fy),
+                f_n: p.mean(|p| p.force.f_n),
+                f_t: p.mean(|p| p.force.f_t),
+            },
             fx_stderr: p.stderr(|p| p.fx_stderr),
             fy_stderr: p.stderr(|p| p.fy_stderr),
             fn_stderr: p.stderr(|p| p.fn_stderr),
             ft_stderr: p.stderr(|p| p.ft_stderr),
             frames: parts.iter().map(|p| p.frames).sum(),
         })
-    }
-
-    /// δ = atan(F_T / −F_N) in degrees ([`delta_deg`]).
-    pub fn delta_deg(&self) -> f64 {
-        delta_deg(self.f_n, self.f_t)
     }
 }
 

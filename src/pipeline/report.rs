@@ -289,7 +289,8 @@ impl fmt::Display for ForcesReport {
 
 /// One side's line of the summary: lab and face components, δ = atan(F_T / −F_N).
 fn write_side(f: &mut fmt::Formatter<'_>, name: &str, s: &SideForce) -> fmt::Result {
-    let delta = match s.delta_deg() {
+    let c = s.force;
+    let delta = match c.delta_deg() {
         d if d.is_finite() => format!("{d:.2} deg"),
         _ => "undefined (no force)".to_string(),
     };
@@ -297,7 +298,7 @@ fn write_side(f: &mut fmt::Formatter<'_>, name: &str, s: &SideForce) -> fmt::Res
         f,
         "  DEM {name}: Fx = {:.6} ± {:.6}, Fy = {:.6} ± {:.6}, FN = {:.6} ± {:.6}, \
          FT = {:.6} ± {:.6}, delta = {delta} ({} frames)",
-        s.fx, s.fx_stderr, s.fy, s.fy_stderr, s.f_n, s.fn_stderr, s.f_t, s.ft_stderr, s.frames
+        c.fx, s.fx_stderr, c.fy, s.fy_stderr, c.f_n, s.fn_stderr, c.f_t, s.ft_stderr, s.frames
     )
 }
 

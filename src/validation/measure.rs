@@ -394,7 +394,11 @@ fn dem_lines(solved: &Solved, face: &Face, cost: RunCost, json: Option<String>) 
     let mut out = vec![line("DEM total", [d.fx, d.fy], [d.fx_stderr, d.fy_stderr])];
     for (name, side) in [("DEM front", d.front), ("DEM back", d.back)] {
         match side {
-            Some(s) => out.push(line(name, [s.fx, s.fy], [s.fx_stderr, s.fy_stderr])),
+            Some(s) => out.push(line(
+                name,
+                [s.force.fx, s.force.fy],
+                [s.fx_stderr, s.fy_stderr],
+            )),
             None => {
                 let mut l = Line::new(Kind::Dem, name);
                 l.error = Some("the dumps carry no contact lists of the plough".into());
