@@ -88,7 +88,8 @@ pub struct Line {
 }
 
 impl Line {
-    fn new(kind: Kind, predictor: &str) -> Line {
+    /// A line of `kind` for `predictor` with no force yet.
+    pub(super) fn new(kind: Kind, predictor: &str) -> Line {
         Line {
             kind,
             predictor: predictor.to_string(),

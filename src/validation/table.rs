@@ -224,22 +224,10 @@ mod tests {
     use crate::validation::cases::{Engine, RunCost};
 
     fn line(kind: Kind, name: &str, f: [f64; 3], from: Option<PhiFrom>) -> Line {
-        Line {
-            kind,
-            predictor: name.into(),
-            method: None,
-            phi_deg: None,
-            phi_from: from,
-            fx: Some(f[0]),
-            fy: Some(f[1]),
-            delta_deg: Some(f[2]),
-            fx_stderr: None,
-            fy_stderr: None,
-            knob: None,
-            cpu: 0.0,
-            forces_json: None,
-            error: None,
-        }
+        let mut l = Line::new(kind, name);
+        l.phi_from = from;
+        (l.fx, l.fy, l.delta_deg) = (Some(f[0]), Some(f[1]), Some(f[2]));
+        l
     }
 
     fn result(seed: u64, espm: [f64; 3]) -> CaseResult {
