@@ -817,6 +817,16 @@ mod tests {
     use super::*;
     use crate::util::fs::tests::entries as names;
 
+    /// A temporary directory whose `OUT` holds a committed set: `a.txt` with `text`.
+    fn committed(text: &[u8]) -> (tempfile::TempDir, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("OUT");
+        let set = OutputSet::begin(&out).unwrap();
+        set.write("a.txt", text).unwrap();
+        set.commit().unwrap();
+        (tmp, out)
+    }
+
     #[test]
     fn a_set_replaces_the_old_one_and_keeps_the_users_files() {
         let tmp = tempfile::tempdir().unwrap();
@@ -850,11 +860,7 @@ mod tests {
 
     #[test]
     fn a_dropped_set_leaves_the_old_one_and_no_stage() {
-        let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("OUT");
-        let set = OutputSet::begin(&out).unwrap();
-        set.write("a.txt", b"old").unwrap();
-        set.commit().unwrap();
+        let (tmp, out) = committed(b"old");
         let set = OutputSet::begin(&out).unwrap();
         set.write("a.txt", b"new").unwrap();
         drop(set);
@@ -889,11 +895,7 @@ mod tests {
 
     #[test]
     fn the_fallback_swap_is_repaired_after_a_crash_between_its_renames() {
-        let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("OUT");
-        let set = OutputSet::begin(&out).unwrap();
-        set.write("a.txt", b"old").unwrap();
-        set.commit().unwrap();
+        let (tmp, out) = committed(b"old");
         let beside = Beside::of(&out).unwrap();
         // The crash: the first rename of the fallback done, the second not.
         std::fs::rename(&out, beside.path(".espm-prev")).unwrap();
@@ -941,11 +943,7 @@ mod tests {
 
     #[test]
     fn a_corrupted_file_fails_verification() {
-        let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("OUT");
-        let set = OutputSet::begin(&out).unwrap();
-        set.write("a.txt", b"abc").unwrap();
-        set.commit().unwrap();
+        let (_tmp, out) = committed(b"abc");
         let m = verify_set(&out).unwrap();
         // sha256sum of "abc".
         assert_eq!(
