@@ -85,65 +85,30 @@ pub fn field_maps(out: &Path, result: &PostResult, scene: &Scene) -> anyhow::Res
     let boundary = yield_boundary(kin, k, scene);
     let u = units(scene);
     let field = |v: &[f64]| masked(v, &kin.valid);
-    // (file name, title, values with NaN where masked, colour-bar label, with the boundary)
-    let maps: [(&str, &str, Vec<f64>, String, bool); 8] = [
-        (
-            "vx",
-            "V_x, plough frame (Fig. 5a)",
-            field(&kin.vx),
-            format!("V_x ({})", u.speed),
-            false,
-        ),
-        (
-            "vy",
-            "V_y, plough frame (Fig. 5b)",
-            field(&kin.vy),
-            format!("V_y ({})", u.speed),
-            false,
-        ),
-        (
-            "Dxx",
-            "D_xx (Fig. 6a)",
-            field(&kin.dxx),
-            format!("D_xx ({})", u.rate),
-            false,
-        ),
-        (
-            "Dyy",
-            "D_yy (Fig. 6b)",
-            field(&kin.dyy),
-            format!("D_yy ({})", u.rate),
-            false,
-        ),
-        (
-            "Dxy",
-            "D_xy (Fig. 6c)",
-            field(&kin.dxy),
-            format!("D_xy ({})", u.rate),
-            false,
-        ),
-        (
-            "Dnorm",
-            "|D| and the yield boundary (Fig. 14)",
-            field(&kin.dnorm),
-            format!("|D| ({})", u.rate),
-            true,
-        ),
-        (
-            "dilatation",
-            "Dilatation rate tr D (Fig. 13)",
-            field(&kin.dilatation),
-            format!("tr D ({})", u.rate),
-            false,
-        ),
-        (
-            "pressure",
-            "Pressure p from (5.6), the bed below the free surface (Fig. 16b)",
-            masked(&k.pressure, &super::post::bed_mask(k)),
-            format!("p, a stress ({})", u.stress),
-            true,
-        ),
+    // The kinematic maps, masked where invalid: (file name, title, the colour bar's symbol,
+    // field, its unit, with the yield boundary).
+    #[rustfmt::skip]
+    let kinematic = [
+        ("vx", "V_x, plough frame (Fig. 5a)", "V_x", &kin.vx, u.speed, false),
+        ("vy", "V_y, plough frame (Fig. 5b)", "V_y", &kin.vy, u.speed, false),
+        ("Dxx", "D_xx (Fig. 6a)", "D_xx", &kin.dxx, u.rate, false),
+        ("Dyy", "D_yy (Fig. 6b)", "D_yy", &kin.dyy, u.rate, false),
+        ("Dxy", "D_xy (Fig. 6c)", "D_xy", &kin.dxy, u.rate, false),
+        ("Dnorm", "|D| and the yield boundary (Fig. 14)", "|D|", &kin.dnorm, u.rate, true),
+        ("dilatation", "Dilatation rate tr D (Fig. 13)", "tr D", &kin.dilatation, u.rate, false),
     ];
+    // (file name, title, values with NaN where masked, colour-bar label, with the boundary)
+    let mut maps: Vec<(&str, &str, Vec<f64>, String, bool)> = kinematic
+        .into_iter()
+        .map(|(name, title, sym, v, unit, b)| (name, title, field(v), format!("{sym} ({unit})"), b))
+        .collect();
+    maps.push((
+        "pressure",
+        "Pressure p from (5.6), the bed below the free surface (Fig. 16b)",
+        masked(&k.pressure, &super::post::bed_mask(k)),
+        format!("p, a stress ({})", u.stress),
+        true,
+    ));
     let dir = out.join("plots");
     let mut written = Vec::new();
     let axis = |a: &str| format!("{a} from the tip ({})", u.length);
