@@ -139,17 +139,24 @@ pub fn write(dir: &Path, title: &str, cal: &Calibration) -> anyhow::Result<Vec<P
 fn series(cal: &Calibration, f: &dyn Fn(&super::shear::ShearSample) -> f64) -> Vec<Series> {
     cal.tests
         .iter()
-        .map(|r| Series {
-            label: format!("σ_n = {}", r.run.pressure),
-            points: r.run.history.iter().map(|h| (h.strain, f(h))).collect(),
-            errors: None,
-            markers_only: false,
+        .map(|r| {
+            let points = r.run.history.iter().map(|h| (h.strain, f(h))).collect();
+            Series::line(format!("σ_n = {}", r.run.pressure), points)
         })
         .collect()
 }
 
 fn plots(dir: &Path, title: &str, cal: &Calibration) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
+    // A line chart `DIR/NAME.{png,svg}`: the title after the calibration's, the axes' labels.
+    let mut chart = |name: &str, what: &str, (x, y): (&str, &str), series: &[Series]| {
+        let labels = Labels {
+            title: format!("{title}: {what}"),
+            x: x.into(),
+            y: y.into(),
+        };
+        plot::lines(&dir.join(name), &labels, series).map(|files| out.extend(files))
+    };
     let mut ratio = series(cal, &|h| h.stress().sin_phi());
     ratio.extend(
         series(cal, &|h| h.stress().shear_ratio())
@@ -160,24 +167,18 @@ fn plots(dir: &Path, title: &str, cal: &Calibration) -> anyhow::Result<Vec<PathB
                 s
             }),
     );
-    out.extend(plot::lines(
-        &dir.join("stress_strain"),
-        &Labels {
-            title: format!("{title}: stress ratio (lines t/s = sin φ_mob, dots τ/σ_n)"),
-            x: "shear strain γ".into(),
-            y: "stress ratio".into(),
-        },
+    chart(
+        "stress_strain",
+        "stress ratio (lines t/s = sin φ_mob, dots τ/σ_n)",
+        ("shear strain γ", "stress ratio"),
         &ratio,
-    )?);
-    out.extend(plot::lines(
-        &dir.join("dilatancy"),
-        &Labels {
-            title: format!("{title}: solid fraction"),
-            x: "shear strain γ".into(),
-            y: "solid fraction".into(),
-        },
+    )?;
+    chart(
+        "dilatancy",
+        "solid fraction",
+        ("shear strain γ", "solid fraction"),
         &series(cal, &|h| h.solid_fraction),
-    )?);
+    )?;
     let points: Vec<(f64, f64)> = cal
         .tests
         .iter()
@@ -201,12 +202,10 @@ fn plots(dir: &Path, title: &str, cal: &Calibration) -> anyhow::Result<Vec<PathB
             ),
             markers_only: true,
         },
-        Series {
-            label: format!("fit: φ_cs = {:.2}°, c = {:.3}", cal.critical.phi_deg, c),
-            points: vec![(0.0, c * cos), (smax, c * cos + smax * sin)],
-            errors: None,
-            markers_only: false,
-        },
+        Series::line(
+            format!("fit: φ_cs = {:.2}°, c = {:.3}", cal.critical.phi_deg, c),
+            vec![(0.0, c * cos), (smax, c * cos + smax * sin)],
+        ),
     ];
     if let Some(p) = &cal.peak {
         let pts: Vec<(f64, f64)> = cal
@@ -224,21 +223,16 @@ fn plots(dir: &Path, title: &str, cal: &Calibration) -> anyhow::Result<Vec<PathB
             errors: None,
             markers_only: true,
         });
-        env.push(Series {
-            label: format!("fit: φ_peak = {:.2}°", p.phi_deg),
-            points: vec![(0.0, pc), (smax, pc + smax * ps)],
-            errors: None,
-            markers_only: false,
-        });
+        env.push(Series::line(
+            format!("fit: φ_peak = {:.2}°", p.phi_deg),
+            vec![(0.0, pc), (smax, pc + smax * ps)],
+        ));
     }
-    out.extend(plot::lines(
-        &dir.join("envelope"),
-        &Labels {
-            title: format!("{title}: Mohr–Coulomb envelope"),
-            x: "s = −(σxx + σyy)/2".into(),
-            y: "t (radius of Mohr's circle)".into(),
-        },
+    chart(
+        "envelope",
+        "Mohr–Coulomb envelope",
+        ("s = −(σxx + σyy)/2", "t (radius of Mohr's circle)"),
         &env,
-    )?);
+    )?;
     Ok(out)
 }
