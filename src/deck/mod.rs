@@ -313,34 +313,42 @@ mod tests {
             .any(|l| l.split_whitespace().collect::<Vec<_>>() == want)
     }
 
+    /// Asserts that the deck `text` has each of `lines` (words compared, not spacing).
+    fn assert_lines(text: &str, lines: &[&str]) {
+        for line in lines {
+            assert!(has_line(text, line), "missing `{line}` in\n{text}");
+        }
+    }
+
     #[test]
     fn a_liggghts_deck_is_true_2d_with_the_scene_contact_law() {
         let s = scene();
         let t = deck_text(&s, &DeckOptions::default());
-        for line in [
-            "units lj",
-            "dimension 2",
-            "boundary f fm p",
-            "atom_style granular",
-            "pair_style gran model hooke/stiffness tangential history",
-            "fix twod all enforce2d",
-            "fix integrate grains nve",
-            "fix gravity grains gravity 1.0 vector 0 -1 0",
-            "neigh_modify exclude type 2 2",
-            "timestep 0.0001",
-            "reset_timestep 0",
-            "fix plough_move plough move linear 10.0 0.0 0.0",
-            "compute plough_force plough reduce sum fx fy",
-            "fix plough_force_out all ave/time 1 200 200 c_plough_force[1] c_plough_force[2] file plough_force.txt",
-            "dump frames all custom 200 ${dumpname} id type x y z vx vy vz fx fy fz radius",
-            "variable dumpname index plough.*.txt",
-            "set type 1 diameter 0.67",
-            "set type 3 diameter 0.47",
-            "set group grains density 1.2764",
-            "fix wall_x1 grains wall/gran model hooke/stiffness tangential history primitive type 2 xplane 30.0",
-        ] {
-            assert!(has_line(&t, line), "missing `{line}` in\n{t}");
-        }
+        assert_lines(
+            &t,
+            &[
+                "units lj",
+                "dimension 2",
+                "boundary f fm p",
+                "atom_style granular",
+                "pair_style gran model hooke/stiffness tangential history",
+                "fix twod all enforce2d",
+                "fix integrate grains nve",
+                "fix gravity grains gravity 1.0 vector 0 -1 0",
+                "neigh_modify exclude type 2 2",
+                "timestep 0.0001",
+                "reset_timestep 0",
+                "fix plough_move plough move linear 10.0 0.0 0.0",
+                "compute plough_force plough reduce sum fx fy",
+                "fix plough_force_out all ave/time 1 200 200 c_plough_force[1] c_plough_force[2] file plough_force.txt",
+                "dump frames all custom 200 ${dumpname} id type x y z vx vy vz fx fy fz radius",
+                "variable dumpname index plough.*.txt",
+                "set type 1 diameter 0.67",
+                "set type 3 diameter 0.47",
+                "set group grains density 1.2764",
+                "fix wall_x1 grains wall/gran model hooke/stiffness tangential history primitive type 2 xplane 30.0",
+            ],
+        );
         let gamman = t
             .lines()
             .find(|l| l.starts_with("fix             gamman"))
@@ -364,15 +372,16 @@ mod tests {
         );
         assert!(has_line(&t, "fix integrate grains nve/sphere"));
         let t = deck_text(&slab(), &DeckOptions::default());
-        for line in [
-            "dimension 3",
-            "boundary f p fm",
-            "fix gravity grains gravity 1.0 vector 0 0 -1",
-            "compute plough_force plough reduce sum fx fz",
-            "displace_atoms plough move 0 0 ${tip} units box",
-        ] {
-            assert!(has_line(&t, line), "missing `{line}`");
-        }
+        assert_lines(
+            &t,
+            &[
+                "dimension 3",
+                "boundary f p fm",
+                "fix gravity grains gravity 1.0 vector 0 0 -1",
+                "compute plough_force plough reduce sum fx fz",
+                "displace_atoms plough move 0 0 ${tip} units box",
+            ],
+        );
         assert!(!t.contains("enforce2d"));
     }
 
@@ -390,14 +399,15 @@ mod tests {
             num(table.get(1, 3))
         );
         assert!(has_line(&t, &line), "missing `{line}`");
-        for line in [
-            "atom_style sphere",
-            "pair_style granular",
-            "set group grains density/disc 1.2764",
-            "dump_modify frames format float %.9g",
-        ] {
-            assert!(has_line(&t, line), "missing `{line}`");
-        }
+        assert_lines(
+            &t,
+            &[
+                "atom_style sphere",
+                "pair_style granular",
+                "set group grains density/disc 1.2764",
+                "dump_modify frames format float %.9g",
+            ],
+        );
         assert!(!t.contains("property/global"));
     }
 
