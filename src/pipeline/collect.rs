@@ -549,6 +549,16 @@ mod tests {
     use super::*;
     use crate::kinematics::samples::tests::frame;
 
+    /// The default scene with dt = 0.01 and the plough at `speed`.
+    fn scene_at(speed: f64) -> Scene {
+        let mut scene = Scene {
+            dt: 0.01,
+            ..Scene::default()
+        };
+        scene.plough.speed = speed;
+        scene
+    }
+
     /// Eq. 4.1 samples in one window on a grid of h = 0.5, every frame kept.
     fn steady_by_displacement() -> CollectSettings {
         CollectSettings {
@@ -564,11 +574,7 @@ mod tests {
     /// holds the imposed velocity averaged over the same samples.
     #[test]
     fn lattice_in_translation_and_shear_bins_to_the_imposed_field() {
-        let mut scene = Scene {
-            dt: 0.01,
-            ..Scene::default()
-        };
-        scene.plough.speed = 1.0;
+        let scene = scene_at(1.0);
         let (u0, shear) = (0.3, 0.2);
         let lattice: Vec<[f64; 2]> = (0..20)
             .flat_map(|i| (0..8).map(move |j| [2.0 + 0.25 * i as f64, 1.0 + 0.25 * j as f64]))
@@ -666,11 +672,7 @@ mod tests {
 
     #[test]
     fn a_plough_that_strays_from_its_speed_is_reported() {
-        let mut scene = Scene {
-            dt: 0.01,
-            ..Scene::default()
-        };
-        scene.plough.speed = 5.0;
+        let scene = scene_at(5.0);
         let frames: Vec<Frame> = (0..3)
             .map(|n| frame(10 * n, &[[3.0, 3.0]], &[[1.0 + 0.1 * n as f64, 1.0]]))
             .collect();
