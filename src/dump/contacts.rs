@@ -94,10 +94,7 @@ pub fn read_file(path: &Path) -> Result<Option<Vec<ContactFrame>>, ContactError>
                 .ok_or_else(|| err(n, format!("the frame ends before {what}")))
         };
         let (ln, step) = next("its timestep")?;
-        let timestep = step
-            .trim()
-            .parse::<u64>()
-            .map_err(|_| err(ln, format!("`{step}` is not a timestep")))?;
+        let timestep = number::<u64>(step, "a timestep").map_err(|m| err(ln, m))?;
         let (ln, count_item) = next("`ITEM: NUMBER OF ENTRIES`")?;
         if count_item != "ITEM: NUMBER OF ENTRIES" {
             return match frames.is_empty() {
@@ -106,10 +103,7 @@ pub fn read_file(path: &Path) -> Result<Option<Vec<ContactFrame>>, ContactError>
             };
         }
         let (ln, count) = next("the entry count")?;
-        let count = count
-            .trim()
-            .parse::<usize>()
-            .map_err(|_| err(ln, format!("`{count}` is not an entry count")))?;
+        let count = number::<usize>(count, "an entry count").map_err(|m| err(ln, m))?;
         let (ln, bounds) = next("`ITEM: BOX BOUNDS`")?;
         if !bounds.starts_with("ITEM: BOX BOUNDS") {
             return Err(err(ln, "expected `ITEM: BOX BOUNDS`".into()));
@@ -135,6 +129,13 @@ pub fn read_file(path: &Path) -> Result<Option<Vec<ContactFrame>>, ContactError>
         frames.push(ContactFrame { timestep, contacts });
     }
     Ok((!frames.is_empty()).then_some(frames))
+}
+
+/// A header line's integer; the error says the line is not `what`.
+fn number<T: std::str::FromStr>(line: &str, what: &str) -> Result<T, String> {
+    line.trim()
+        .parse::<T>()
+        .map_err(|_| format!("`{line}` is not {what}"))
 }
 
 /// One entry's twelve numbers.
