@@ -87,24 +87,15 @@ pub fn smooth_field(
     valid: &[bool],
     spar: Option<f64>,
 ) -> Result<Vec<f64>, SplineError> {
-    let mut out = smooth_fields(grid, &[f], valid, spar).map_err(|(_, e)| e)?;
+    let mut out =
+        smooth_fields_with(grid, &[f], valid, spar.map(Smoother::Spar)).map_err(|(_, e)| e)?;
     Ok(out.pop().expect("one field in, one out"))
 }
 
-/// [`smooth_field`] of several fields on one mask: each is bit for bit what
-/// [`smooth_field`] gives for it, but a run's fit is set up once for all of them (its knots,
-/// X'WX, Σ, λ and factorisation depend on the nodes alone). An error comes with the index of
-/// the field it is about.
-pub fn smooth_fields(
-    grid: &Grid,
-    fields: &[&[f64]],
-    valid: &[bool],
-    spar: Option<f64>,
-) -> Result<Vec<Vec<f64>>, (usize, SplineError)> {
-    smooth_fields_with(grid, fields, valid, spar.map(Smoother::Spar))
-}
-
-/// [`smooth_fields`] with any [`Smoother`] (`None`: unchanged).
+/// [`smooth_field`] of several fields on one mask, with any [`Smoother`] (`None`: unchanged):
+/// each is bit for bit what [`smooth_field`] gives for it at [`Smoother::Spar`], but a run's fit
+/// is set up once for all of them (its knots, X'WX, Σ, λ and factorisation depend on the nodes
+/// alone). An error comes with the index of the field it is about.
 pub fn smooth_fields_with(
     grid: &Grid,
     fields: &[&[f64]],
@@ -419,7 +410,7 @@ mod tests {
         for k in [4, 40, 41, 100, 171, 200] {
             valid[k] = false;
         }
-        let both = smooth_fields(&g, &[&f, &h], &valid, Some(0.6)).unwrap();
+        let both = smooth_fields_with(&g, &[&f, &h], &valid, Some(Smoother::Spar(0.6))).unwrap();
         for (alone, together) in [&f, &h].iter().zip(&both) {
             let alone = smooth_field(&g, alone, &valid, Some(0.6)).unwrap();
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -427,7 +418,8 @@ mod tests {
         }
         let mut bad = h.clone();
         bad[65] = f64::NAN;
-        let (k, err) = smooth_fields(&g, &[&f, &bad], &valid, Some(0.6)).unwrap_err();
+        let (k, err) =
+            smooth_fields_with(&g, &[&f, &bad], &valid, Some(Smoother::Spar(0.6))).unwrap_err();
         assert_eq!(k, 1, "the error is about the second field: {err}");
         assert!(matches!(err, SplineError::Run { line: 2, .. }), "{err}");
     }
