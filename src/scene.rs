@@ -721,10 +721,11 @@ pub(crate) fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn err_key(text: &str) -> String {
+    /// The key a scene's value error names (`syntax: …` for a syntax error).
+    pub(crate) fn err_key(text: &str) -> String {
         match Scene::parse(text, "scene.toml") {
             Err(SceneError::Value { key, .. }) => key,
             Err(SceneError::Syntax { message, .. }) => format!("syntax: {message}"),

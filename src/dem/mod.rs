@@ -284,14 +284,8 @@ impl DemSettings {
 
 #[cfg(test)]
 mod tests {
-    use crate::scene::{Scene, SceneError};
-
-    fn key_of(text: &str) -> String {
-        match Scene::parse(text, "scene.toml") {
-            Err(SceneError::Value { key, .. }) => key,
-            other => panic!("expected a value error, got {other:?}"),
-        }
-    }
+    use crate::scene::Scene;
+    use crate::scene::tests::err_key as key_of;
 
     #[test]
     fn bad_dem_values_name_their_key() {
