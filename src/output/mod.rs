@@ -510,6 +510,11 @@ mod tests {
             )
     }
 
+    /// [`FieldSet::check`] of the test set with one more field: `name`, `n` zeros on `mask`.
+    fn check_with(name: &str, q: Quantity, n: usize, mask: &str) -> Result<(), OutputError> {
+        set().with_field(name, q, vec![0.0; n], mask).check()
+    }
+
     #[test]
     fn nan_is_allowed_only_outside_the_mask() {
         assert!(set().check().is_ok());
@@ -537,23 +542,15 @@ mod tests {
 
     #[test]
     fn names_lengths_masks_and_attributes_are_checked() {
-        let e = set()
-            .with_field("p", Quantity::Stress, vec![0.0; 6], "valid")
-            .check();
+        let e = check_with("p", Quantity::Stress, 6, "valid");
         assert!(matches!(e, Err(OutputError::Duplicate(n)) if n == "p"));
         let e = set().with_mask("p", "", vec![true; 6]).check();
         assert!(matches!(e, Err(OutputError::Duplicate(n)) if n == "p"));
-        let e = set()
-            .with_field("a/b", Quantity::Stress, vec![0.0; 6], "valid")
-            .check();
+        let e = check_with("a/b", Quantity::Stress, 6, "valid");
         assert!(matches!(e, Err(OutputError::BadName(_))));
-        let e = set()
-            .with_field("q", Quantity::Stress, vec![0.0; 5], "valid")
-            .check();
+        let e = check_with("q", Quantity::Stress, 5, "valid");
         assert!(matches!(e, Err(OutputError::Length { found: 5, .. })));
-        let e = set()
-            .with_field("q", Quantity::Stress, vec![0.0; 6], "yield")
-            .check();
+        let e = check_with("q", Quantity::Stress, 6, "yield");
         assert!(matches!(e, Err(OutputError::UnknownMask { .. })));
         let e = set().with_attr("beta", f64::INFINITY).check();
         assert!(matches!(e, Err(OutputError::BadAttr { .. })));
@@ -569,9 +566,7 @@ mod tests {
 
     #[test]
     fn reserved_names_and_bad_composites_are_refused() {
-        let e = set()
-            .with_field("X", Quantity::Length, vec![0.0; 6], "valid")
-            .check();
+        let e = check_with("X", Quantity::Length, 6, "valid");
         assert!(matches!(e, Err(OutputError::Reserved(n)) if n == "X"));
         let e = set().with_mask("masks", "", vec![true; 6]).check();
         assert!(matches!(e, Err(OutputError::Reserved(_))));
