@@ -7,6 +7,7 @@
 
 use super::shear::{ShearRun, ShearSample};
 use super::stress::Stress2;
+use crate::util::stats::{LineFit, fit_line};
 use serde::{Deserialize, Serialize};
 
 /// A Mohr–Coulomb envelope.
@@ -23,26 +24,10 @@ pub struct Envelope {
 
 /// The envelope of circles `(s, t)`; `None` with fewer than two or a slope outside (0, 1).
 pub fn envelope(circles: &[(f64, f64)]) -> Option<Envelope> {
-    let n = circles.len();
-    if n < 2 {
-        return None;
-    }
-    let nf = n as f64;
-    let ms = circles.iter().map(|c| c.0).sum::<f64>() / nf;
-    let mt = circles.iter().map(|c| c.1).sum::<f64>() / nf;
-    let sxx: f64 = circles.iter().map(|c| (c.0 - ms).powi(2)).sum();
-    if sxx <= 0.0 {
-        return None;
-    }
-    let b = circles.iter().map(|c| (c.0 - ms) * (c.1 - mt)).sum::<f64>() / sxx;
-    let a = mt - b * ms;
+    let LineFit { a, b, se_a, se_b } = fit_line(circles)?;
     if !(b > 0.0 && b < 1.0) {
         return None;
     }
-    let rss: f64 = circles.iter().map(|c| (c.1 - a - b * c.0).powi(2)).sum();
-    let var = if n > 2 { rss / (nf - 2.0) } else { 0.0 };
-    let se_b = (var / sxx).sqrt();
-    let se_a = (var * (1.0 / nf + ms * ms / sxx)).sqrt();
     let cos = (1.0 - b * b).sqrt();
     Some(Envelope {
         phi_deg: b.asin().to_degrees(),
@@ -50,7 +35,7 @@ pub fn envelope(circles: &[(f64, f64)]) -> Option<Envelope> {
         phi_stderr_deg: (se_b / cos).to_degrees(),
         cohesion: a / cos,
         cohesion_stderr: se_a / cos,
-        circles: n,
+        circles: circles.len(),
     })
 }
 

@@ -15,6 +15,7 @@ use crate::dem::bed::{grain_type, grains_to_fill, shuffled_sizes};
 use crate::dem::law::ContactLaw;
 use crate::dem::{Body, Config, DemError, System, Wall};
 use crate::scene::Scene;
+use crate::util::stats::{LineFit, fit_line};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -187,20 +188,12 @@ pub fn slope_angle(surface: &[(f64, f64)]) -> Option<(f64, f64, usize)> {
         .filter(|p| p.1 >= 0.2 * top && p.1 <= 0.8 * top)
         .copied()
         .collect();
-    let n = pts.len();
-    if n < 3 {
+    if pts.len() < 3 {
         return None;
     }
-    let nf = n as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / nf;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / nf;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let b = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
-    let a = my - b * mx;
-    let rss: f64 = pts.iter().map(|p| (p.1 - a - b * p.0).powi(2)).sum();
-    let se = (rss / (nf - 2.0) / sxx).sqrt();
+    let LineFit { b, se_b, .. } = fit_line(&pts)?;
     let angle = (-b).atan().to_degrees();
-    Some((angle, (se / (1.0 + b * b)).to_degrees(), n))
+    Some((angle, (se_b / (1.0 + b * b)).to_degrees(), pts.len()))
 }
 
 #[cfg(test)]
