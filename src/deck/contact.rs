@@ -11,6 +11,7 @@
 //! dashpot (γ_t = 0): the paper's Table 1 gives none, and the built-in DEM has none.
 //! Masses: ρ π r² per disc in true 2D, ρ (4/3) π r³ per sphere in a quasi-2D slab.
 
+use crate::dem::law::damping_ratio;
 use crate::scene::Scene;
 use std::f64::consts::PI;
 
@@ -49,12 +50,6 @@ impl AtomTypes {
             count,
         }
     }
-}
-
-/// ζ = −ln e / √(π² + ln² e): the damping ratio of a linear dashpot that rebounds with e.
-pub fn damping_ratio(restitution: f64) -> f64 {
-    let l = restitution.ln();
-    -l / (PI * PI + l * l).sqrt()
 }
 
 /// Mass of a grain of diameter `d` and density `rho` (`slab`: a sphere, else a disc).
@@ -114,12 +109,6 @@ pub fn gamma_n(scene: &Scene, types: &AtomTypes, slab: bool) -> PairTable {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn damping_ratio_matches_engines_md() {
-        assert!((damping_ratio(0.5) - 0.2154537619662468).abs() < 1e-15);
-        assert_eq!(damping_ratio(1.0), 0.0);
-    }
 
     #[test]
     fn a_linear_dashpot_with_this_rate_rebounds_with_e() {

@@ -61,7 +61,8 @@ impl ContactLaw {
     }
 }
 
-/// ζ = −ln e / √(π² + ln² e): the damping ratio whose linear dashpot rebounds with e.
+/// ζ = −ln e / √(π² + ln² e): the damping ratio whose linear dashpot rebounds with e (the
+/// built-in DEM's and the decks' alike).
 pub fn damping_ratio(restitution: f64) -> f64 {
     let l = restitution.ln();
     -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
@@ -139,7 +140,7 @@ mod tests {
 
     #[test]
     fn damping_ratio_matches_engines_md() {
-        assert!((damping_ratio(0.5) - 0.2155).abs() < 1e-4);
+        assert!((damping_ratio(0.5) - 0.2154537619662468).abs() < 1e-15);
         assert_eq!(damping_ratio(1.0), 0.0);
     }
 
