@@ -319,25 +319,14 @@ mod tests {
         // Row Y = 1 at α = 45°: the face is at X = −1. Nodes X = −2 (behind), −1 (on the face),
         // 0, 1, 2.
         let f = [7.0, 0.0, 1.0, 5.0, 3.0];
+        let wall = Some(NoSlipFace::new(45.0, 0.0));
         let ok = [false, true, true, true, true];
-        let (dx, _) = gradient(
-            &g,
-            &f,
-            &ok,
-            EdgeOrder::Second,
-            Some(NoSlipFace::new(45.0, 0.0)),
-        );
+        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, wall);
         // X = −1 sits on the face (gap 0): its own one-sided difference; X = 0 is central.
         assert_eq!(dx[1], Some((-3.0 * 0.0 + 4.0 * 1.0 - 5.0) / 2.0));
         assert_eq!(dx[2], Some((5.0 - 0.0) / 2.0));
         let ok = [false, false, true, true, true];
-        let (dx, _) = gradient(
-            &g,
-            &f,
-            &ok,
-            EdgeOrder::Second,
-            Some(NoSlipFace::new(45.0, 0.0)),
-        );
+        let (dx, _) = gradient(&g, &f, &ok, EdgeOrder::Second, wall);
         // X = 0 is one step from the face, its neighbour masked: through (−1, 0), (0, 1), (1, 5)
         // (d = h: 0 · 1 + 5 · 1/2), not the one-sided (−3 · 1 + 4 · 5 − 3)/2 = 7 within the grains.
         assert!((dx[2].unwrap() - 2.5).abs() < 1e-12, "{:?}", dx[2]);
