@@ -243,11 +243,13 @@ pub struct Ctx {
 impl Ctx {
     /// The context of `plan`.
     pub fn new(plan: &Plan) -> anyhow::Result<Ctx> {
-        let base = if plan.quick {
+        let mut base = if plan.quick {
             scenes::quick(&plan.out)?
         } else {
             crate::dem::demo::paper_scene()
         };
+        // The paper's claims are about the paper's method, whatever the default preset is.
+        base.espm.method = crate::scene::Method::Paper;
         Ok(Ctx {
             out: plan.out.clone(),
             quick: plan.quick,

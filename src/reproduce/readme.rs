@@ -67,7 +67,8 @@ pub fn render(out: &Path, quick: bool, cost: Cost) -> String {
     format!(
         "# The paper's figures, reproduced\n\n\
          Made by `espm-post reproduce{}` from the embedded scenes (Sonar, Modi & Sharma 2019; \
-         `espm-post scene paper`). Each figure's plot, CSV and `outcome.json` are in its folder; \
+         `espm-post scene paper`), ESPM by the paper's own method (`--method paper`, whatever \
+         the default preset). Each figure's plot, CSV and `outcome.json` are in its folder; \
          the DEM runs are kept in `runs/` (not committed; `runs.md` lists them with their cost) \
          and reused by a later run. Criteria are set in each figure's module (src/reproduce/), \
          before the runs; no setting was tuned to meet the paper's numbers.{}\n\n{table}\n\
