@@ -245,6 +245,28 @@ impl fmt::Display for ForcesReport {
                 p.frames
             )?;
         }
+        writeln!(
+            f,
+            "method: {} (docs/METHOD.md §4.10){}",
+            self.settings.method,
+            {
+                let options = self
+                    .settings
+                    .extra
+                    .get("options")
+                    .and_then(|o| o.as_array());
+                let names: Vec<&str> = options
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|v| v.as_str())
+                    .collect();
+                if names.is_empty() {
+                    String::new()
+                } else {
+                    format!(", options: {}", names.join(", "))
+                }
+            }
+        )?;
         let e = &self.espm;
         writeln!(
             f,
