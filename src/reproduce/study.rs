@@ -483,8 +483,8 @@ pub fn run_vc(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
             Verdict::NotReproduced
         },
         reason: format!(
-            "over v_c = {} D / v_c {}; the low speeds where the paper sees the deformation reach \
-             farther are not in the lists",
+            "over v_c = {} D / v_c {}; how far the deformation reaches at low speed is not \
+             measured, and v_c below 2 is not in the lists",
             list(values),
             if diffs > 0 {
                 "does change beyond the noise floor"
