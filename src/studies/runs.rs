@@ -50,10 +50,14 @@ fn is_run_file(name: &str) -> bool {
         || matches!(name, "plough_force.txt" | "scene.toml" | "run.json")
 }
 
-/// The scene's TOML with the default `[espm]` table: what a DEM run depends on.
+/// The scene's TOML with one fixed `[espm]` table, whatever the scene's: what a DEM run
+/// depends on, and the key of the run stores. The fixed table is the `[espm]` default with
+/// the method `paper`, the table the stores' keys were first made with, so that a change of
+/// the default method (or of any `[espm]` default) does not orphan the runs already made.
 pub fn dem_text(scene: &Scene) -> String {
     let mut s = scene.clone();
     s.espm = Scene::default().espm;
+    s.espm.method = crate::scene::Method::Paper;
     s.to_toml()
 }
 
@@ -139,6 +143,24 @@ pub fn run_dir(out: &Path, label: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The key ignores `[espm]`, the default method included: a run made before the default
+    /// changed keeps its key.
+    #[test]
+    fn the_dem_text_ignores_the_espm_table_and_the_default_method() {
+        let mut a = Scene::default();
+        let mut b = Scene::default();
+        b.espm.method = crate::scene::Method::Robust;
+        b.espm.phi_deg = 33.0;
+        assert_eq!(dem_text(&a), dem_text(&b));
+        assert!(
+            dem_text(&a).contains("method = \"paper\""),
+            "{}",
+            dem_text(&a)
+        );
+        a.grains.friction = 0.5;
+        assert_ne!(dem_text(&a), dem_text(&b));
+    }
 
     #[test]
     fn a_run_is_keyed_by_its_scene_without_espm() {
