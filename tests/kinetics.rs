@@ -146,15 +146,20 @@ fn wall_friction_on_a_hydrostatic_face_is_coulomb_capped_by_the_rheology() {
     }
 }
 
-#[test]
-fn hydrostatic_simple_shear_at_zero_friction_gives_the_lithostatic_force() {
-    let alpha = 50.0;
+/// The simple shear V = (−10 + 0.8 Y, 0) on the face's grid (h = 0.5, 10 deep, 20 long).
+fn face_shear(alpha: f64) -> Kinematics {
     let g = grid(0.5, alpha, 10.0, 20.0);
-    let kin = kinematics(g, alpha, |_, y| Point {
+    kinematics(g, alpha, |_, y| Point {
         v: [-10.0 + 0.8 * y, 0.0],
         l: [[0.0, 0.8], [0.0, 0.0]],
         a: [0.0; 2],
-    });
+    })
+}
+
+#[test]
+fn hydrostatic_simple_shear_at_zero_friction_gives_the_lithostatic_force() {
+    let alpha = 50.0;
+    let kin = face_shear(alpha);
     let s = scene(alpha, 0.0, 0.05, Some(1.3));
     let res = run_flat(&kin, &s, 10.0).unwrap();
     // The corner node at the top of the face has no neighbour along Y: the one warning.
@@ -458,12 +463,7 @@ fn smoothed_directions_keep_a_smooth_solution_and_damp_noise_in_the_pressure() {
 #[test]
 fn every_option_keeps_a_uniform_shear_exactly_as_paper_does() {
     let alpha = 50.0;
-    let g = grid(0.5, alpha, 10.0, 20.0);
-    let kin = kinematics(g, alpha, |_, y| Point {
-        v: [-10.0 + 0.8 * y, 0.0],
-        l: [[0.0, 0.8], [0.0, 0.0]],
-        a: [0.0; 2],
-    });
+    let kin = face_shear(alpha);
     let mut s = scene(alpha, 25.0, 0.05, Some(1.3));
     let paper = run_flat(&kin, &s, 10.0).unwrap();
     s.espm.options = vec![
