@@ -16,7 +16,7 @@ use espm::output::vti::write_vti;
 use espm::output::{Attr, FieldSet, OutputError, Quantity};
 use espm::scene::Units;
 use hdf5_metno as hdf5;
-use hdf5_metno::types::VarLenUnicode;
+use hdf5_metno::types::{FixedAscii, VarLenUnicode};
 use std::path::Path;
 use std::process::Command;
 use std::sync::{Mutex, MutexGuard};
@@ -128,6 +128,22 @@ fn fields_h5_reads_back_exactly_with_hdf5_metno() {
         let ds = file.dataset(name).unwrap();
         assert_eq!(text(&ds, "units"), units, "{name}");
         assert_eq!(text(&ds, "quantity"), quantity, "{name}");
+    }
+    // X and Y are dimension scales, attached to every field's and mask's two dimensions.
+    for name in ["X", "Y"] {
+        let ds = file.dataset(name).unwrap();
+        let class: FixedAscii<16> = ds.attr("CLASS").unwrap().read_scalar().unwrap();
+        assert_eq!(class.as_str(), "DIMENSION_SCALE", "{name}");
+        let refs = ds.attr("REFERENCE_LIST").unwrap().shape();
+        assert_eq!(
+            refs,
+            [set.fields.len() + set.masks.len()],
+            "{name}: attached to"
+        );
+    }
+    for name in ["Dxx", "masks/valid"] {
+        let dims = file.dataset(name).unwrap().attr("DIMENSION_LIST").unwrap();
+        assert_eq!(dims.shape(), [2], "{name}: a scale per dimension");
     }
     let ahead = file.dataset("masks/ahead").unwrap();
     assert_eq!(text(&ahead, "description"), "X > -1");

@@ -1,16 +1,16 @@
 //! The README's walkthrough, "From LIGGGHTS dumps to a force plot and a ParaView view", run as
 //! it is written: its code blocks are taken from README.md and run, in a temporary directory
 //! that holds a copy of `fixtures/liggghts/plough_small`, with the built `espm-post` on PATH.
-//! The `sh` blocks run in bash (`-euo pipefail`), the `python` block in Debian's python3
-//! (h5py). A missing h5py or pvpython skips its block with a message, and fails the test when
-//! `CI` is set.
+//! The `sh` blocks run in bash (`-euo pipefail`), the `python` blocks in Debian's python3
+//! (h5py; xarray with h5netcdf and pandas). A missing h5py, xarray or pvpython skips its block
+//! with a message, and fails the test when `CI` is set.
 
 mod util;
 
 use espm::output::h5::read_h5;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use util::{DEBIAN_PYTHON, repo, require_h5py, require_tool};
+use util::{DEBIAN_PYTHON, repo, require_h5py, require_tool, require_xarray};
 
 const HEADING: &str = "## From LIGGGHTS dumps to a force plot and a ParaView view";
 
@@ -90,7 +90,11 @@ fn run(program: &str, args: &[&str], code: &str, dir: &Path) -> String {
 fn the_walkthrough_runs_as_written() {
     let blocks = blocks(&section());
     let infos: Vec<&str> = blocks.iter().map(|b| b.0.as_str()).collect();
-    assert_eq!(infos, ["sh", "python", "sh"], "the walkthrough's blocks");
+    assert_eq!(
+        infos,
+        ["sh", "python", "python", "sh"],
+        "the walkthrough's blocks"
+    );
     let (_tmp, root) = workspace();
 
     let printed = run("bash", &["-euo", "pipefail", "-c"], &blocks[0].1, &root);
@@ -114,8 +118,11 @@ fn the_walkthrough_runs_as_written() {
     if require_h5py() {
         check_python_example(&blocks[1].1, &root, &out);
     }
+    if require_xarray() {
+        check_xarray_example(&blocks[2].1, &root, &out);
+    }
     if require_tool("pvpython") {
-        run("bash", &["-euo", "pipefail", "-c"], &blocks[2].1, &root);
+        run("bash", &["-euo", "pipefail", "-c"], &blocks[3].1, &root);
         let state = std::fs::read_to_string(root.join("walk/view.pvsm")).unwrap();
         for needle in ["walk/out/fields.vti", "walk/out/geometry.vtp", "Glyph"] {
             assert!(state.contains(needle), "walk/view.pvsm lacks {needle}");
@@ -160,6 +167,37 @@ fn check_python_example(code: &str, root: &Path, out: &Path) {
         assert!((gx - wx).abs() < 1e-9, "X {gx} vs {wx}");
         assert!((gv - wv).abs() <= 5e-5 + 1e-12 * wv.abs(), "p {gv} vs {wv}");
     }
+}
+
+/// The xarray example prints the row Y = 1's node count, largest p and unit, then the bed's
+/// largest p and its X, as `fields.h5` holds them.
+fn check_xarray_example(code: &str, root: &Path, out: &Path) {
+    let printed = run(DEBIAN_PYTHON, &["-c"], code, root);
+    let set = read_h5(&out.join("fields.h5")).unwrap();
+    let g = set.grid;
+    let p = set.written_values(set.field("pressure").unwrap());
+    let finite = |i: usize| p[i].is_finite().then_some((g.x(i % g.nx), p[i]));
+    let largest = |nodes: Vec<(f64, f64)>| {
+        nodes.into_iter().fold(
+            (f64::NAN, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        )
+    };
+    let row = g.row_of(1.0).unwrap();
+    let in_row: Vec<_> = (0..g.nx)
+        .filter_map(|ix| finite(g.index(ix, row)))
+        .collect();
+    let (count, (_, row_max)) = (in_row.len(), largest(in_row));
+    let (x_max, bed_max) = largest((0..p.len()).filter_map(finite).collect());
+    let lines: Vec<&str> = printed.lines().collect();
+    assert_eq!(
+        lines,
+        [
+            format!("row Y = 1: {count} nodes, largest p {row_max:?} lj stress"),
+            format!("largest p of the bed: {bed_max:?} at X = {x_max:?}"),
+        ],
+        "{printed}"
+    );
 }
 
 #[test]

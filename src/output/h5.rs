@@ -6,7 +6,7 @@
 //! | object | type | contents |
 //! | --- | --- | --- |
 //! | `/` attributes | | `X0`, `Y0` (node (0, 0)), `h` (float64); `i0`, `j0` (int64: X0 = i0·h, Y0 = j0·h); `nx`, `ny` (uint64); `layout` (text); `fields`, `masks` (text: the names, comma-separated, in order); `units` (`lj` or `si`, the scene's) and `units_note`; `program`, `version` (the writer, `espm-post` and its version); `command` (the command line, when known) |
-//! | `/X`, `/Y` | float64 (nx), (ny) | the nodes' coordinates in the plough frame (1D: node `[iy, ix]` is at (`X[ix]`, `Y[iy]`); `numpy.meshgrid(f["X"], f["Y"])` gives the 2D arrays); attributes `units`, `quantity` |
+//! | `/X`, `/Y` | float64 (nx), (ny) | the nodes' coordinates in the plough frame (1D: node `[iy, ix]` is at (`X[ix]`, `Y[iy]`); `numpy.meshgrid(f["X"], f["Y"])` gives the 2D arrays); attributes `units`, `quantity`; HDF5 dimension scales named `X` and `Y`, attached to dimension 1 and 0 of every field and mask, so that netCDF-4 readers (xarray with `engine="h5netcdf"`, `ncdump`) see the dimensions `(Y, X)` with these coordinates |
 //! | `/<field>` | float64 (ny, nx) | the field, NaN outside its mask; attributes `mask` (the mask's name), `units` (the unit in the scene's system, [`Quantity::unit`]), `quantity` ([`Quantity::name`]) |
 //! | `/masks/<mask>` | uint8 (ny, nx) | 1 where the mask holds, else 0; attribute `description` |
 //! | `/settings` attributes | float64 or UTF-8 text | the run's settings |
@@ -74,7 +74,7 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
     if let Some(c) = &set.command {
         write_text(file, "command", c)?;
     }
-    write_coordinates(file, set)?;
+    let (x, y) = write_coordinates(file, set)?;
     write_text(file, "fields", &names(set.field_names()))?;
     write_text(
         file,
@@ -88,6 +88,7 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
             .shape(shape)
             .create(field.name.as_str())?;
         ds.write_raw(&set.written_values(field))?;
+        attach_scales(&ds, &x, &y)?;
         write_text(&ds, "mask", &field.mask)?;
         write_quantity(&ds, field.quantity, set)?;
     }
@@ -99,6 +100,7 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
             .shape(shape)
             .create(mask.name.as_str())?;
         ds.write_raw(&bytes)?;
+        attach_scales(&ds, &x, &y)?;
         write_text(&ds, "description", &mask.description)?;
     }
     let settings = file.create_group("settings")?;
@@ -111,19 +113,72 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
     Ok(())
 }
 
-/// `/X` and `/Y`: the nodes' coordinates along each axis.
-fn write_coordinates(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
+/// `/X` and `/Y`: the nodes' coordinates along each axis, made dimension scales of those
+/// names; returned as (X, Y).
+fn write_coordinates(
+    file: &hdf5::File,
+    set: &FieldSet,
+) -> hdf5::Result<(hdf5::Dataset, hdf5::Dataset)> {
     let g = set.grid;
-    let axes = [
-        ("X", (0..g.nx).map(|ix| g.x(ix)).collect::<Vec<f64>>()),
-        ("Y", (0..g.ny).map(|iy| g.y(iy)).collect()),
-    ];
-    for (name, values) in axes {
+    let axis = |name: &str, values: Vec<f64>| -> hdf5::Result<hdf5::Dataset> {
         let ds = file.new_dataset::<f64>().shape(values.len()).create(name)?;
         ds.write_raw(&values)?;
         write_quantity(&ds, Quantity::Length, set)?;
+        scales::set_scale(&ds, name)?;
+        Ok(ds)
+    };
+    Ok((
+        axis("X", (0..g.nx).map(|ix| g.x(ix)).collect())?,
+        axis("Y", (0..g.ny).map(|iy| g.y(iy)).collect())?,
+    ))
+}
+
+/// Attaches the scales `y` and `x` to dimensions 0 and 1 of the (ny, nx) dataset `ds`.
+fn attach_scales(ds: &hdf5::Dataset, x: &hdf5::Dataset, y: &hdf5::Dataset) -> hdf5::Result<()> {
+    scales::attach(ds, y, 0)?;
+    scales::attach(ds, x, 1)
+}
+
+/// HDF5 dimension scales (libhdf5_hl's `H5DS` interface, which the `hdf5-metno` binding does
+/// not wrap): the two calls this file needs, each under the binding's library lock, with its
+/// error turned into the binding's.
+mod scales {
+    use hdf5_metno as hdf5;
+    use hdf5_metno_sys::h5::herr_t;
+    use hdf5_metno_sys::h5i::hid_t;
+    use std::ffi::{CString, c_char, c_uint};
+
+    unsafe extern "C" {
+        fn H5DSset_scale(dsid: hid_t, dimname: *const c_char) -> herr_t;
+        fn H5DSattach_scale(did: hid_t, dsid: hid_t, idx: c_uint) -> herr_t;
     }
-    Ok(())
+
+    /// Makes `ds` a dimension scale named `name`.
+    pub fn set_scale(ds: &hdf5::Dataset, name: &str) -> hdf5::Result<()> {
+        let name = CString::new(name).map_err(|e| hdf5::Error::from(e.to_string()))?;
+        // SAFETY: `ds` is an open dataset for the call's length and `name` a NUL-terminated
+        // string that outlives it; the lock serialises the call with the binding's own.
+        check(hdf5::sync::sync(|| unsafe {
+            H5DSset_scale(ds.id(), name.as_ptr())
+        }))
+    }
+
+    /// Attaches the scale `scale` to dimension `dim` of `ds`.
+    pub fn attach(ds: &hdf5::Dataset, scale: &hdf5::Dataset, dim: u32) -> hdf5::Result<()> {
+        // SAFETY: both are open datasets for the call's length; the lock as above.
+        check(hdf5::sync::sync(|| unsafe {
+            H5DSattach_scale(ds.id(), scale.id(), dim)
+        }))
+    }
+
+    /// An `H5DS` call's status: negative is an error (libhdf5 keeps its stack).
+    fn check(status: herr_t) -> hdf5::Result<()> {
+        if status < 0 {
+            Err(hdf5::Error::from("an HDF5 dimension-scale call failed"))
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// The attributes `units` and `quantity` of a dataset of `quantity`.

@@ -44,13 +44,14 @@ pub fn box_2d(lo: [f64; 2], hi: [f64; 2], top: Boundary) -> SimBox {
 }
 
 /// The Debian package that provides each external tool a test may need.
-const PACKAGES: [(&str, &str); 6] = [
+const PACKAGES: [(&str, &str); 7] = [
     ("liggghts", "liggghts"),
     ("lmp", "lammps"),
     ("mpirun", "openmpi-bin"),
     ("h5dump", "hdf5-tools"),
     ("pvpython", "python3-paraview"),
     ("h5py", "python3-h5py"),
+    ("xarray", "python3-xarray python3-h5netcdf"),
 ];
 
 /// Debian's own Python, the one `python3-h5py` installs into (a `python3` earlier on PATH,
@@ -73,14 +74,25 @@ pub fn require_tool(tool: &str) -> bool {
 
 /// Whether Debian's Python ([`DEBIAN_PYTHON`]) imports h5py; otherwise as [`require_tool`].
 pub fn require_h5py() -> bool {
+    require_python("h5py", "import h5py")
+}
+
+/// Whether Debian's Python imports xarray with its HDF5 engine (h5netcdf) and pandas;
+/// otherwise as [`require_tool`].
+pub fn require_xarray() -> bool {
+    require_python("xarray", "import xarray, h5netcdf, pandas")
+}
+
+/// Whether Debian's Python runs `imports`; otherwise the skip (or CI's failure) for `what`.
+fn require_python(what: &str, imports: &str) -> bool {
     let present = Command::new(DEBIAN_PYTHON)
-        .args(["-c", "import h5py"])
+        .args(["-c", imports])
         .output()
         .is_ok_and(|o| o.status.success());
     require(
-        "h5py",
+        what,
         present,
-        &format!("{DEBIAN_PYTHON} cannot import h5py"),
+        &format!("{DEBIAN_PYTHON} cannot run `{imports}`"),
     )
 }
 
