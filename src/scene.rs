@@ -127,6 +127,10 @@ pub enum MethodOption {
     /// face, μ_w the grains' friction (`grains.friction`, the grain–plough friction of the
     /// built-in DEM and the decks), along the grains' slip.
     WallFriction,
+    /// p from the least-squares solution of both momentum balances (5.4), (5.5) over the
+    /// flowing runs, with the lithostatic values around them as data, instead of the ODE
+    /// (5.6): no derivative of D̂ is taken on its own.
+    LsqPressure,
 }
 
 impl MethodOption {
@@ -139,6 +143,7 @@ impl MethodOption {
             MethodOption::SmoothDirection => "smooth-direction",
             MethodOption::PhysicalSmoothing => "physical-smoothing",
             MethodOption::WallFriction => "wall-friction",
+            MethodOption::LsqPressure => "lsq-pressure",
         }
     }
 }

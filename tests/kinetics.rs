@@ -461,6 +461,58 @@ fn smoothed_directions_keep_a_smooth_solution_and_damp_noise_in_the_pressure() {
 }
 
 #[test]
+fn least_squares_pressure_recovers_p_and_f_at_second_order_and_resists_noise() {
+    let lsq = [MethodOption::LsqPressure];
+    for phi in [10.0, 25.0, 38.0] {
+        let m = Manufactured::new(phi);
+        let runs: Vec<(f64, f64, KineticsResult)> = [0.5, 0.25, 0.125]
+            .iter()
+            .map(|&h| m.errors_with(h, &lsq, 0.0))
+            .collect();
+        for (ep, ef, res) in &runs {
+            eprintln!(
+                "phi {phi}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
+                res.step_error
+            );
+            assert!(
+                res.warnings.iter().all(|w| !w.contains("ODE")),
+                "{:?}",
+                res.warnings
+            );
+        }
+        for w in runs.windows(2) {
+            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
+            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
+            assert!((3.0..5.5).contains(&rp), "phi {phi}: p error ratio {rp}");
+            assert!((2.5..6.0).contains(&rf), "phi {phi}: F error ratio {rf}");
+        }
+        // The 2h estimate is of the error's order, and warned about above 2%.
+        for (ep, _, res) in &runs {
+            let ratio = res.step_error / ep;
+            assert!(
+                (0.1..3.0).contains(&ratio),
+                "phi {phi}: estimate/error {ratio}"
+            );
+            assert_eq!(
+                warned(res, "least-squares pressure's"),
+                res.step_error > 0.02
+            );
+        }
+    }
+    // Noise of 10% of the shear rate in L, as for smooth-direction: the ODE's raw differences
+    // of D̂ amplify it (p 5× off); the balances of σ, which never differentiate D̂ on its own,
+    // leave a tenth of that (49%; smooth-direction's smoothing leaves 8%).
+    let m = Manufactured::new(25.0);
+    let (raw, _, _) = m.errors_with(0.25, &[], 0.1);
+    let (least, _, _) = m.errors_with(0.25, &lsq, 0.1);
+    eprintln!("noisy: p error {raw:.3e} by the ODE, {least:.3e} by least squares");
+    assert!(
+        least < 0.6 && least < raw / 5.0,
+        "ODE {raw}, least squares {least}"
+    );
+}
+
+#[test]
 fn every_option_keeps_a_uniform_shear_exactly_as_paper_does() {
     let alpha = 50.0;
     let kin = face_shear(alpha);

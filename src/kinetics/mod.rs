@@ -13,6 +13,7 @@
 //! per unit width (force / length) unless named `total`.
 
 pub mod force;
+pub mod least_squares;
 pub mod pressure;
 pub mod rheology;
 pub mod surface;
@@ -67,6 +68,11 @@ pub enum KineticsError {
          bound; no force is given"
     )]
     PressureDiverged { y: f64, x: f64, a: f64, bh: f64 },
+    #[error(
+        "the least-squares pressure (lsq-pressure) is singular at X = {x}, Y = {y}: no cell \
+         of four nodes with a pressure determines p there"
+    )]
+    PressureSingular { x: f64, y: f64 },
     #[error(
         "no row between the tip and Y_top = {y_top} has a valid node within 2h of the face: \
          there is no traction to integrate"
@@ -282,6 +288,7 @@ pub fn solve_with(
             .uses(MethodOption::SmoothDirection)
             .then(|| crate::smooth::grid::Smoother::of_scene(scene))
             .flatten(),
+        least_squares: scene.espm.uses(MethodOption::LsqPressure),
     };
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);

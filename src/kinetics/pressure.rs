@@ -23,6 +23,7 @@
 //! integration are unchanged. Near the yield boundary |D| ≈ |D|_c, and differences of D/|D|
 //! there amplify the noise of D by |D|_max/|D|_c = 1/β.
 
+use super::least_squares;
 use super::surface::FreeSurface;
 use super::yield_region::YieldRegion;
 use super::{Face, KineticsError};
@@ -52,10 +53,12 @@ pub struct Pressure {
     pub p: Vec<f64>,
     /// True where p comes from the ODE (5.6) (the nodes of an integrated run).
     pub integrated: Vec<bool>,
-    /// The coefficient A of (5.6) at integrated nodes (before the floor); NaN elsewhere.
+    /// The coefficient A of (5.6) at integrated nodes (before the floor); NaN elsewhere, and
+    /// everywhere with `lsq-pressure`.
     pub ode_a: Vec<f64>,
     /// The largest step-doubling estimate of p's discretisation error over the runs, relative
-    /// to each run's max |p| (0 when no run has three nodes).
+    /// to each run's max |p| (0 when no run has three nodes); with `lsq-pressure`, the
+    /// largest |p_h − p_2h|/3 of the least-squares solve relative to its largest |p|.
     pub step_error: f64,
 }
 
@@ -74,6 +77,9 @@ pub struct PressureSetup<'a> {
     /// Option `smooth-direction` (docs/METHOD.md §4.10): the derivatives of D̂ in B are taken
     /// of D̂ smoothed by this smoother; `None`: of D̂ itself (§4.8).
     pub direction_smoother: Option<Smoother>,
+    /// Option `lsq-pressure` (docs/METHOD.md §4.10): p from the least-squares balances
+    /// ([`super::least_squares`]) instead of the ODE.
+    pub least_squares: bool,
 }
 
 /// One step of the per-cell exact scheme for p' + b p = c with constant b, c, from X_{i+1}
@@ -156,45 +162,170 @@ struct Diagnostics {
     step_error: Option<(f64, f64, f64)>,
 }
 
-/// Solves for p on the grid: lithostatic everywhere, then the ODE along each run of the rows
-/// 0 ≤ Y ≤ H_bed. Returns the field and its warnings.
+/// Solves for p on the grid: lithostatic everywhere, then along each run of the rows
+/// 0 ≤ Y ≤ H_bed by the ODE, or with `lsq-pressure` by the least-squares balances
+/// ([`super::least_squares`]). Returns the field and its warnings.
 pub fn solve(
     kin: &Kinematics,
     setup: &PressureSetup,
 ) -> Result<(Pressure, Vec<String>), KineticsError> {
     let g = &kin.grid;
     let mut p = lithostatic(kin, setup);
+    let runs = integrated_runs(kin, setup);
     let mut integrated = vec![false; g.len()];
-    let mut ode_a = vec![f64::NAN; g.len()];
-    let dir = direction_field(kin, setup.face, setup.direction_smoother)?;
-    let mut diag = Diagnostics::default();
-    let tol = 1e-9 * g.h;
-    for iy in 0..g.ny {
-        let y = g.y(iy);
-        let Some((first, last)) = setup.region.run[iy] else {
-            continue;
-        };
-        if y < -tol || y > setup.surface.h_bed + tol {
-            continue;
-        }
-        diag.runs += 1;
-        let row = RowRun { iy, first, last };
-        integrate_row(kin, setup, &dir, row, &mut p, &mut ode_a, &mut diag)?;
-        for ix in first..=last {
-            integrated[g.index(ix, iy)] = true;
+    for r in &runs {
+        for ix in r.first..=r.last {
+            integrated[g.index(ix, r.iy)] = true;
         }
     }
-    let mut warnings = diagnostics_warnings(&diag);
-    warnings.extend(negative_pressure_warning(kin, &p, &integrated));
+    let mut ode_a = vec![f64::NAN; g.len()];
+    let (step_error, mut warnings) = if setup.least_squares {
+        let dir = direction_field(kin, setup.face, None)?;
+        least_squares_solve(kin, setup, &dir, &runs, &mut p)?
+    } else {
+        let dir = direction_field(kin, setup.face, setup.direction_smoother)?;
+        let mut diag = Diagnostics {
+            runs: runs.len(),
+            ..Diagnostics::default()
+        };
+        for &row in &runs {
+            integrate_row(kin, setup, &dir, row, &mut p, &mut ode_a, &mut diag)?;
+        }
+        (
+            diag.step_error.map_or(0.0, |e| e.0),
+            diagnostics_warnings(&diag),
+        )
+    };
+    let solver = if setup.least_squares {
+        "the least-squares pressure"
+    } else {
+        "the pressure ODE"
+    };
+    warnings.extend(negative_pressure_warning(kin, &p, &integrated, solver));
     Ok((
         Pressure {
             p,
             integrated,
             ode_a,
-            step_error: diag.step_error.map_or(0.0, |e| e.0),
+            step_error,
         },
         warnings,
     ))
+}
+
+/// The flowing runs of the rows 0 ≤ Y ≤ H_bed: where p is solved for.
+fn integrated_runs(kin: &Kinematics, setup: &PressureSetup) -> Vec<RowRun> {
+    let g = &kin.grid;
+    let tol = 1e-9 * g.h;
+    (0..g.ny)
+        .filter(|&iy| (-tol..=setup.surface.h_bed + tol).contains(&g.y(iy)))
+        .filter_map(|iy| setup.region.run[iy].map(|(first, last)| RowRun { iy, first, last }))
+        .collect()
+}
+
+/// Option `lsq-pressure`: p at the runs' nodes but their last (X_b, lithostatic as for the
+/// ODE) from the least-squares balances, at h and, for the error estimate, at 2h. Returns
+/// the estimate (relative to the largest solved |p|) and the warnings.
+fn least_squares_solve(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+    dir: &DirectionField,
+    runs: &[RowRun],
+    p: &mut [f64],
+) -> Result<(f64, Vec<String>), KineticsError> {
+    let g = &kin.grid;
+    let mut unknown = vec![false; g.len()];
+    for r in runs {
+        for ix in r.first..r.last {
+            unknown[g.index(ix, r.iy)] = true;
+        }
+    }
+    let (m, body) = box_coefficients(kin, setup, dir);
+    // Corners: the bed ahead of the face, and under the tip's row only at X ≥ 0 (the furrow
+    // behind the tip lies under the blade, cut off from the heap).
+    let start: Vec<f64> = (0..g.len())
+        .map(|k| {
+            let (ix, iy) = g.coords(k);
+            let (x, y) = (g.x(ix), g.y(iy));
+            let corner = if y > 0.0 {
+                setup.face.ahead(x, y, g.h)
+            } else {
+                x >= -1e-9 * g.h
+            };
+            if corner { p[k] } else { f64::NAN }
+        })
+        .collect();
+    let problem = least_squares::BoxProblem {
+        grid: g,
+        m: [&m[0], &m[1], &m[2]],
+        body: [&body[0], &body[1]],
+        p: &start,
+        unknown: &unknown,
+    };
+    let singular = |e: least_squares::Singular| KineticsError::PressureSingular { x: e.x, y: e.y };
+    let fine = least_squares::solve(&problem, 1).map_err(singular)?;
+    let coarse = least_squares::solve(&problem, 2).map_err(singular)?;
+    let solved = (0..g.len()).filter(|&k| unknown[k] && fine.p[k].is_finite());
+    let scale = solved.clone().fold(0.0, |a: f64, k| a.max(fine.p[k].abs()));
+    let error = solved
+        .filter(|&k| {
+            let (ix, iy) = g.coords(k);
+            least_squares::on_lattice(g, 2, ix, iy)
+        })
+        .map(|k| ((fine.p[k] - coarse.p[k]).abs() / 3.0 / scale, k))
+        .fold(
+            (0.0, None),
+            |a, (e, k)| if e > a.0 { (e, Some(k)) } else { a },
+        );
+    for k in (0..g.len()).filter(|&k| unknown[k]) {
+        p[k] = fine.p[k];
+    }
+    let mut warnings = Vec::new();
+    if fine.isolated > 0 {
+        warnings.push(format!(
+            "{} run nodes are in no cell of four nodes with a pressure: the least-squares \
+             pressure (lsq-pressure) kept them lithostatic",
+            fine.isolated
+        ));
+    }
+    if let (e, Some(k)) = error
+        && e > STEP_ERROR_WARN
+    {
+        let (ix, iy) = g.coords(k);
+        warnings.push(format!(
+            "the least-squares pressure's discretisation error, estimated against the same \
+             solve at step 2h, reaches {:.1}% of the largest solved p (row Y = {}, X = {}): p \
+             and the force are uncertain by about that much",
+            100.0 * e,
+            g.y(iy),
+            g.x(ix)
+        ));
+    }
+    Ok((error.0, warnings))
+}
+
+/// σ = p M per node (M = kD̂ − 1 where the bed flows, −1 elsewhere, as
+/// [`super::force::stress_field`]) and the balances' right-hand sides ρ a_x, ρ (a_y + g).
+fn box_coefficients(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+    dir: &DirectionField,
+) -> ([Vec<f64>; 3], [Vec<f64>; 2]) {
+    let n = kin.grid.len();
+    let flows = |k: usize| setup.region.flowing[k] && dir.d[0][k].is_finite();
+    let m = |c: usize, diagonal: f64| -> Vec<f64> {
+        (0..n)
+            .map(|k| if flows(k) { setup.k * dir.d[c][k] } else { 0.0 } - diagonal)
+            .collect()
+    };
+    let rho = setup.rho;
+    (
+        [m(0, 1.0), m(1, 0.0), m(2, 1.0)],
+        [
+            kin.ax.iter().map(|a| rho * a).collect(),
+            kin.ay.iter().map(|a| rho * (a + setup.gravity)).collect(),
+        ],
+    )
 }
 
 /// p = ρg·max(Y_s − Y, 0) at valid nodes of the bed (ahead of the face, or at or below the
@@ -421,7 +552,13 @@ fn diagnostics_warnings(d: &Diagnostics) -> Vec<String> {
     w
 }
 
-fn negative_pressure_warning(kin: &Kinematics, p: &[f64], integrated: &[bool]) -> Vec<String> {
+/// The warning for tension at integrated nodes, naming the `solver` that gave it.
+fn negative_pressure_warning(
+    kin: &Kinematics,
+    p: &[f64],
+    integrated: &[bool],
+    solver: &str,
+) -> Vec<String> {
     let g = &kin.grid;
     let scale = (0..g.len())
         .filter(|&k| integrated[k])
@@ -435,7 +572,7 @@ fn negative_pressure_warning(kin: &Kinematics, p: &[f64], integrated: &[bool]) -
     };
     let (ix, iy) = g.coords(first);
     vec![format!(
-        "the pressure ODE gives p < 0 (tension, which cohesionless grains cannot carry) at {} \
+        "{solver} gives p < 0 (tension, which cohesionless grains cannot carry) at {} \
          integrated nodes (first at row Y = {}, X = {}: p = {:.3e})",
         neg.len(),
         g.y(iy),
