@@ -399,15 +399,64 @@ pub fn run_mu(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Runs Fig. 11.
+/// Runs Fig. 11: the change from d = 1 to 0.67 (the two largest scales) against the
+/// saturation below (every scale ≤ 1, d ≤ 0.67), each against the seed-to-seed floor.
 pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let values = &ctx.lists.d_scale;
-    let s = strain_figure(ctx, dir, &ctx.base, Axis::D, values, |_| true)?;
+    let s = strain_figure(ctx, dir, &ctx.base, Axis::D, values, |v| v <= 1.0 + 1e-9)?;
     let d0 = ctx.base.large_diameter();
-    let diffs = (0..3)
-        .filter(|&c| s.all.worst(c) > 2.0 * s.floor.worst(c))
-        .count();
+    let above = |e: &Erel| {
+        (0..3)
+            .filter(|&c| e.worst(c) > 2.0 * s.floor.worst(c))
+            .count()
+    };
+    // The change from d = 1 to 0.67: the runs at scale 1 and above.
+    let coarse: Vec<&RunStrain> = s
+        .study
+        .runs
+        .iter()
+        .filter(|r| r.value >= 1.0 - 1e-9)
+        .collect();
+    let nodes = line_nodes(&s.study.grid, s.study.line_y, 2.0 * ctx.base.plough.depth);
+    let change = erel(&coarse, &nodes);
+    let fine = values.iter().filter(|&&v| v <= 1.0 + 1e-9).count();
+    let (changed, saturated) = (above(&change), fine >= 2 && above(&s.members) == 0);
     let grains: Vec<String> = s.study.runs.iter().map(|r| r.label.clone()).collect();
+    let ds = |keep: &dyn Fn(f64) -> bool| {
+        let d: Vec<String> = values
+            .iter()
+            .filter(|&&v| keep(v))
+            .map(|v| num(v * d0))
+            .collect();
+        d.join(", ")
+    };
+    let saturation = if fine >= 2 {
+        format!(
+            "; d = {} (saturation): {}, {} of 3 above twice the floor",
+            ds(&|v| v <= 1.0 + 1e-9),
+            s.members.text(),
+            above(&s.members)
+        )
+    } else {
+        String::new()
+    };
+    let (verdict, reason) = match (changed > 0, fine >= 2, saturated) {
+        (true, true, true) => (Verdict::Reproduced, String::new()),
+        (true, true, false) => (
+            Verdict::Partly,
+            "the larger d changes D beyond the noise floor, but D still changes below d = 0.67"
+                .to_string(),
+        ),
+        (true, false, _) => (
+            Verdict::Partly,
+            "the larger d changes D beyond the noise floor; the saturation below is not tested"
+                .to_string(),
+        ),
+        (false, ..) => (
+            Verdict::NotReproduced,
+            "the larger d does not change D beyond the seed-to-seed noise floor".to_string(),
+        ),
+    };
     Ok(vec![Row {
         figure: "11".into(),
         statement:
@@ -415,35 +464,21 @@ pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
                     to 64 000 grains)"
                 .into(),
         ours: format!(
-            "d = {}: {}; noise floor {}; {} of 3 components above twice the floor",
-            values
-                .iter()
-                .map(|v| num(v * d0))
-                .collect::<Vec<_>>()
-                .join(", "),
-            s.all.text(),
+            "d = {} (the change): {}, {changed} of 3 components above twice the floor{saturation}; \
+             noise floor {}",
+            ds(&|v| v >= 1.0 - 1e-9),
+            change.text(),
             s.floor.text(),
-            diffs
         ),
         how: format!(
             "built-in DEM at v_c = 10, scene `{}`, runs {}; diameters scaled (ratio kept, dt ∝ d \
-             below 1); e_rel (4.5) along Y = {}",
+             below 1); e_rel (4.5) along Y = {} to X = 2H, max over runs",
             scene_name(ctx),
             grains.join(", "),
             num(s.study.line_y)
         ),
-        // the saturation below d = 0.67 needs smaller grains than the lists hold
-        verdict: if diffs > 0 {
-            Verdict::Partly
-        } else {
-            Verdict::NotReproduced
-        },
-        reason: if diffs > 0 {
-            "the larger d changes D beyond the noise floor; the saturation below is not tested"
-                .into()
-        } else {
-            "the larger d does not change D beyond the seed-to-seed noise floor".into()
-        },
+        verdict,
+        reason,
     }])
 }
 
