@@ -53,10 +53,10 @@ impl BoxProblem<'_> {
 pub struct BoxSolution {
     /// p per node: the problem's, with the solved unknowns replaced.
     pub p: Vec<f64>,
-    /// Unknown nodes that no cell holds, kept at their starting value.
+    /// Per node: p comes from this solve (an unknown on the lattice that a cell holds).
+    pub solved: Vec<bool>,
+    /// Unknown nodes on the lattice that no cell holds, kept at their starting value.
     pub isolated: usize,
-    /// Root-mean-square residual of the balances over the cells (stress / length).
-    pub rms_residual: f64,
 }
 
 /// The normal equations could not be solved: no cell determines the pressure at (x, y).
@@ -78,7 +78,7 @@ struct Row {
 /// counted back from the grid's last column and row. The lattice is anchored there, at the
 /// far side from the face, where the rigid bed's data lie (the face is a natural boundary
 /// of the least-squares problem, with no data), so that a coarse lattice keeps them.
-pub fn on_lattice(g: &Grid, stride: usize, ix: usize, iy: usize) -> bool {
+fn on_lattice(g: &Grid, stride: usize, ix: usize, iy: usize) -> bool {
     (g.nx - 1 - ix).is_multiple_of(stride) && (g.ny - 1 - iy).is_multiple_of(stride)
 }
 
@@ -114,16 +114,17 @@ pub fn solve(problem: &BoxProblem, stride: usize) -> Result<BoxSolution, Singula
             y: g.y(iy),
         }
     })?;
+    let mut mask = vec![false; g.len()];
     for (u, &k) in nodes.iter().enumerate() {
         if held[u] {
             p[k] = solved[u];
+            mask[k] = true;
         }
     }
-    let rms_residual = rms(problem, stride, &p);
     Ok(BoxSolution {
         p,
+        solved: mask,
         isolated,
-        rms_residual,
     })
 }
 
@@ -193,25 +194,6 @@ fn cell_rows(problem: &BoxProblem, stride: usize, index: &[usize]) -> Vec<Row> {
         }
     }
     rows
-}
-
-/// The root-mean-square residual of both balances over the cells of stride `s` at `p`.
-fn rms(problem: &BoxProblem, s: usize, p: &[f64]) -> f64 {
-    let width = s as f64 * problem.grid.h;
-    let (mut sum, mut n) = (0.0, 0usize);
-    for corners in cells(problem, s) {
-        for (coef, rhs) in cell_balance(problem, corners, width) {
-            let r: f64 = corners
-                .iter()
-                .zip(coef)
-                .map(|(&k, c)| c * p[k])
-                .sum::<f64>()
-                - rhs;
-            sum += r * r;
-            n += 1;
-        }
-    }
-    if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
 }
 
 /// Solves the normal equations of `rows` for the unknowns marked `held` (the others are
@@ -430,7 +412,6 @@ mod tests {
                     assert_eq!(sol.p[k], 0.0, "off the stride's nodes: kept");
                 }
             }
-            assert!(sol.rms_residual < 1e-10 || stride == 2);
         }
     }
 
@@ -451,7 +432,7 @@ mod tests {
             unknown: &unknown,
         };
         let sol = solve(&problem, 1).unwrap();
-        assert_eq!((sol.isolated, sol.p[4]), (1, 7.0));
+        assert_eq!((sol.isolated, sol.p[4], sol.solved[4]), (1, 7.0, false));
     }
 
     #[test]

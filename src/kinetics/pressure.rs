@@ -268,10 +268,7 @@ fn least_squares_solve(
     let solved = (0..g.len()).filter(|&k| unknown[k] && fine.p[k].is_finite());
     let scale = solved.clone().fold(0.0, |a: f64, k| a.max(fine.p[k].abs()));
     let error = solved
-        .filter(|&k| {
-            let (ix, iy) = g.coords(k);
-            least_squares::on_lattice(g, 2, ix, iy)
-        })
+        .filter(|&k| fine.solved[k] && coarse.solved[k])
         .map(|k| ((fine.p[k] - coarse.p[k]).abs() / 3.0 / scale, k))
         .fold(
             (0.0, None),
