@@ -63,6 +63,11 @@ pub enum Method {
     #[serde(rename = "coulomb-face")]
     #[value(name = "coulomb-face")]
     CoulombFace,
+    /// `no-slip-face` with the face a fully rough wall (docs/METHOD.md §4.10):
+    /// [`Method::ROUGH_FACE`].
+    #[serde(rename = "rough-face")]
+    #[value(name = "rough-face")]
+    RoughFace,
 }
 
 impl Method {
@@ -81,6 +86,11 @@ impl Method {
     pub const COULOMB_FACE: &'static [MethodOption] =
         &[MethodOption::NoSlipFace, MethodOption::WallFriction];
 
+    /// The options of the preset `rough-face`: the face's no-slip edge, and its shear the
+    /// largest the rheology carries, σ_nt = (k/√2) p, as on a wall rough at the grain scale.
+    pub const ROUGH_FACE: &'static [MethodOption] =
+        &[MethodOption::NoSlipFace, MethodOption::RoughFace];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
@@ -88,6 +98,7 @@ impl Method {
             Method::NoSlipFace => "no-slip-face",
             Method::Robust => "robust",
             Method::CoulombFace => "coulomb-face",
+            Method::RoughFace => "rough-face",
         }
     }
 
@@ -98,6 +109,7 @@ impl Method {
             Method::NoSlipFace => &[MethodOption::NoSlipFace],
             Method::Robust => Method::ROBUST,
             Method::CoulombFace => Method::COULOMB_FACE,
+            Method::RoughFace => Method::ROUGH_FACE,
         }
     }
 }
@@ -131,6 +143,10 @@ pub enum MethodOption {
     /// flowing runs, with the lithostatic values around them as data, instead of the ODE
     /// (5.6): no derivative of D̂ is taken on its own.
     LsqPressure,
+    /// The face a fully rough wall: its shear the rheology's largest, σ_nt = (k/√2) p along
+    /// the grains' slip (`wall-friction` with μ_w unbounded): a blade rough at the grain scale
+    /// (the DEM's row of discs) shears the grains next to it, not its own contacts.
+    RoughFace,
 }
 
 impl MethodOption {
@@ -144,6 +160,7 @@ impl MethodOption {
             MethodOption::PhysicalSmoothing => "physical-smoothing",
             MethodOption::WallFriction => "wall-friction",
             MethodOption::LsqPressure => "lsq-pressure",
+            MethodOption::RoughFace => "rough-face",
         }
     }
 }

@@ -144,6 +144,18 @@ fn wall_friction_on_a_hydrostatic_face_is_coulomb_capped_by_the_rheology() {
             -mu * f_n
         );
     }
+    // A rough face takes the cap whatever μ_w, and wins over wall-friction's μ_w.
+    let mut s = scene(alpha, 25.0, 0.05, Some(1.3));
+    s.grains.friction = 0.2;
+    s.espm.options = vec![MethodOption::WallFriction, MethodOption::RoughFace];
+    let f = run_flat(&kin, &s, 10.0).unwrap().force.per_width;
+    let cap = k / 2f64.sqrt();
+    assert!(
+        rel(f.f_t, -cap * f_n) < 1e-6,
+        "rough: F_T {} vs {}",
+        f.f_t,
+        -cap * f_n
+    );
 }
 
 /// The simple shear V = (−10 + 0.8 Y, 0) on the face's grid (h = 0.5, 10 deep, 20 long).

@@ -302,10 +302,16 @@ pub fn solve_with(
             rheology::phi_tensile_deg()
         ));
     }
-    let wall = scene
-        .espm
-        .uses(MethodOption::WallFriction)
-        .then(|| force::WallFriction::new(rheology.k(), scene.grains.friction, &p.p));
+    let rough = scene.espm.uses(MethodOption::RoughFace);
+    let wall = (rough || scene.espm.uses(MethodOption::WallFriction)).then(|| {
+        // A rough face's friction is capped by the rheology alone.
+        let mu_w = if rough {
+            f64::INFINITY
+        } else {
+            scene.grains.friction
+        };
+        force::WallFriction::new(rheology.k(), mu_w, &p.p)
+    });
     let (force, w) = force::face_force(
         kin,
         &face,
