@@ -82,8 +82,8 @@ fn on_lattice(g: &Grid, stride: usize, ix: usize, iy: usize) -> bool {
     (g.nx - 1 - ix).is_multiple_of(stride) && (g.ny - 1 - iy).is_multiple_of(stride)
 }
 
-/// Solves `problem` on the nodes [`on_lattice`] of `stride`, with cells of `stride`·h; other
-/// nodes keep their value.
+/// Solves `problem` on the lattice of `stride` (every stride-th column and row counted back
+/// from the grid's last), with cells of `stride`·h; other nodes keep their value.
 pub fn solve(problem: &BoxProblem, stride: usize) -> Result<BoxSolution, Singular> {
     let g = problem.grid;
     let on = |ix: usize, iy: usize| on_lattice(g, stride, ix, iy);
