@@ -56,7 +56,8 @@ impl Lists {
             }
         } else {
             Lists {
-                mu: vec![0.1, 0.3, 0.5],
+                // μ = 1 is reported apart, as the paper does.
+                mu: vec![0.1, 0.3, 0.5, 1.0],
                 // d = 0.5, 0.67, 1 (0.25's 64 000 grains are left out).
                 d_scale: vec![0.5 / 0.67, 1.0, 1.0 / 0.67],
                 // The slow runs of Fig. 17 (μ = 0.3) serve here too.
@@ -80,7 +81,6 @@ impl Lists {
             return None;
         }
         Some(match id {
-            "10" => "μ = 1 (on its own settled bed: a bed costs about twice a run)",
             "11" => "d = 0.25 (7.1x the grains at 0.37x the step: about 19x a run's cost)",
             "12" => {
                 "v_c = 0.1 to 1 (the steps grow as 1/v_c: v_c = 0.1 is 100x those of v_c = 10), \
