@@ -386,7 +386,7 @@ fn the_contacts_of_a_blade_split_its_force_by_side() {
     let ids: HashSet<u64> = (100..112).collect();
     let contacts = espm::dem::output::contacts(&sys);
     assert!(contacts.len() >= 2, "{contacts:?}");
-    let s = side_forces(&contacts, &ids, Plane::Xy, n);
+    let s = side_forces(&contacts, &ids, Plane::Xy, n, None);
     let total = sys.driven_force();
     for c in 0..2 {
         let gap = s.front[c] + s.back[c] - total[c];

@@ -1015,6 +1015,7 @@ fn forces_json_has_the_design_keys_and_refuses_non_finite_numbers() {
         frames: 12,
         front: None,
         back: None,
+        front_above_tip: None,
     };
     report(&res, &s, Some(dem)).write(&path).unwrap();
     let v: serde_json::Value =

@@ -53,8 +53,8 @@ fn the_quick_table_has_every_predictor_tied_to_forces_json() {
     assert_eq!(header, COLUMNS);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     // per run: every method with φ measured, `paper` with the paper's φ, McKyes, RFT, DEM
-    // total, front, back
-    let per_run = <Method as clap::ValueEnum>::value_variants().len() + 1 + 2 + 3;
+    // total, front, front above the tip, back
+    let per_run = <Method as clap::ValueEnum>::value_variants().len() + 1 + 2 + 4;
     let runs = ["vc10_d1_seed1", "vc20_d1_seed1", "vc10_d1_seed2"];
     assert_eq!(rows.len(), runs.len() * per_run, "{rows:?}");
     for r in &rows {

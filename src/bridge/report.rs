@@ -246,6 +246,7 @@ mod tests {
                 fy_stderr: 0.1,
                 frames: 5,
                 front: None,
+                front_above_tip: None,
                 back: None,
             }),
         }

@@ -13,6 +13,11 @@
 //! touches the tip disc and is classified by the same line extended below the tip: a grain
 //! under the tip whose centre is ahead of that extension pushes on the front, one behind it
 //! on the back. Contacts between two plough atoms, or between two grains, are left out.
+//!
+//! Given the tip's height (the centre of the lowest plough atom), the front is also summed
+//! over the grains whose centre is at or above it: the part of the face that ESPM's integral
+//! over 0 ≤ Y ≤ Y_top covers (docs/METHOD.md §4.9). The grains below it press on the tip's
+//! underside, which ESPM does not model.
 
 use crate::dump::contacts::{self, Contact, ContactFrame};
 use crate::scene::Plane;
@@ -25,17 +30,25 @@ use std::path::{Path, PathBuf};
 pub struct Sides {
     pub front: [f64; 2],
     pub back: [f64; 2],
+    /// The front's contacts with grains at or above the tip's centre, when the tip's height
+    /// was given.
+    pub front_above_tip: Option<[f64; 2]>,
 }
 
-/// [`Sides`] of one timestep's contacts.
+/// [`Sides`] of one timestep's contacts; `tip_height`, the vertical coordinate of the tip's
+/// centre, splits the front by height.
 pub fn side_forces(
     contacts: &[Contact],
     plough: &HashSet<u64>,
     plane: Plane,
     normal: [f64; 2],
+    tip_height: Option<f64>,
 ) -> Sides {
     let v = plane.vertical_axis();
-    let mut s = Sides::default();
+    let mut s = Sides {
+        front_above_tip: tip_height.map(|_| [0.0; 2]),
+        ..Sides::default()
+    };
     for c in contacts {
         let (first, second) = (plough.contains(&c.id[0]), plough.contains(&c.id[1]));
         if first == second {
@@ -53,6 +66,13 @@ pub fn side_forces(
         };
         side[0] += sign * c.force[0];
         side[1] += sign * c.force[v];
+        if let (true, Some(above), Some(tip)) =
+            (ahead > 0.0, s.front_above_tip.as_mut(), tip_height)
+            && grain[v] >= tip
+        {
+            above[0] += sign * c.force[0];
+            above[1] += sign * c.force[v];
+        }
     }
     s
 }
@@ -70,25 +90,36 @@ pub fn read_sides(
         plough,
         plane,
         normal,
+        &BTreeMap::new(),
     ))
 }
 
 /// The sides of every timestep of contact lists already read (as [`contacts::read_dir`]
-/// returns them; per-rank pieces of a timestep summed).
+/// returns them; per-rank pieces of a timestep summed); the front split at the tip's height
+/// in the timesteps `tips` names (timestep → the tip centre's vertical coordinate).
 pub fn sides_by_step(
     lists: &[(PathBuf, Vec<ContactFrame>)],
     plough: &HashSet<u64>,
     plane: Plane,
     normal: [f64; 2],
+    tips: &BTreeMap<u64, f64>,
 ) -> BTreeMap<u64, Sides> {
     let mut out: BTreeMap<u64, Sides> = BTreeMap::new();
     for (_, frames) in lists {
         for f in frames {
-            let s = side_forces(&f.contacts, plough, plane, normal);
-            let sum = out.entry(f.timestep).or_default();
+            let tip = tips.get(&f.timestep).copied();
+            let s = side_forces(&f.contacts, plough, plane, normal, tip);
+            let sum = out.entry(f.timestep).or_insert(Sides {
+                front_above_tip: tip.map(|_| [0.0; 2]),
+                ..Sides::default()
+            });
             for c in 0..2 {
                 sum.front[c] += s.front[c];
                 sum.back[c] += s.back[c];
+            }
+            if let (Some(sum), Some(part)) = (sum.front_above_tip.as_mut(), s.front_above_tip) {
+                sum[0] += part[0];
+                sum[1] += part[1];
             }
         }
     }
@@ -129,9 +160,15 @@ mod tests {
             // grain-grain: left out
             contact([3.0, 3.0], [3.5, 3.0], [9, 10], [100.0, 100.0]),
         ];
-        let s = side_forces(&list, &plough, Plane::Xy, n);
+        let s = side_forces(&list, &plough, Plane::Xy, n, None);
         assert_eq!(s.front, [-2.0, 3.5]);
         assert_eq!(s.back, [-0.25, 3.0]);
+        assert_eq!(s.front_above_tip, None);
+        // Split at the tip's centre: the grain under the tip (ahead) is the front's only part
+        // below it.
+        let split = side_forces(&list, &plough, Plane::Xy, n, Some(tip[1]));
+        assert_eq!(split.front_above_tip, Some([-2.0, 0.5]));
+        assert_eq!((split.front, split.back), (s.front, s.back));
     }
 
     #[test]
@@ -142,7 +179,7 @@ mod tests {
             id: [1, 2],
             force: [-1.0, 9.0, 2.0],
         };
-        let s = side_forces(&[c], &plough, Plane::Xz, [0.766, 0.643]);
+        let s = side_forces(&[c], &plough, Plane::Xz, [0.766, 0.643], None);
         assert_eq!((s.front, s.back), ([-1.0, 2.0], [0.0, 0.0]));
     }
 }

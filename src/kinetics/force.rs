@@ -306,6 +306,10 @@ pub struct DemForce {
     pub front: Option<SideForce>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub back: Option<SideForce>,
+    /// The front's part from the grains at or above the tip's centre: what ESPM's face
+    /// integral covers (the rest presses on the tip's underside).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub front_above_tip: Option<SideForce>,
 }
 
 /// The DEM force from the contacts on one side of the blade: lab components and F_N = n̂·F,

@@ -231,6 +231,10 @@ pub fn dem_force(plough: &[PloughState], w: &Window, face: &Face) -> Option<DemF
         frames: f.len(),
         front: side(|s| s.front),
         back: side(|s| s.back),
+        front_above_tip: {
+            let above: Vec<[f64; 2]> = sides.iter().filter_map(|s| s.front_above_tip).collect();
+            SideForce::of_frames(&above, face)
+        },
     })
 }
 
@@ -255,7 +259,8 @@ fn attach_sides(
         .map(|k| first.id[k])
         .collect();
     let lists = crate::dump::contacts::read_dir(dir)?;
-    let sides = sides_by_step(&lists, &ids, ss.plane, face.normal());
+    let tips = plough.iter().map(|p| (p.timestep, p.tip[1])).collect();
+    let sides = sides_by_step(&lists, &ids, ss.plane, face.normal(), &tips);
     let files = lists.into_iter().map(|(path, _)| path).collect();
     let (mut gap, mut size, mut n) = ([0.0; 2], 0.0, 0);
     for p in plough.iter_mut() {

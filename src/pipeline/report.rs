@@ -282,6 +282,9 @@ impl fmt::Display for ForcesReport {
             match (&d.front, &d.back) {
                 (Some(front), Some(back)) => {
                     write_side(f, "front of the blade", front)?;
+                    if let Some(above) = &d.front_above_tip {
+                        write_side(f, "front above the tip (ESPM's face)", above)?;
+                    }
                     write_side(f, "back of the blade", back)?;
                 }
                 _ => writeln!(
@@ -336,5 +339,10 @@ fn mean_dem(d: &[Option<DemForce>]) -> Option<DemForce> {
         frames: all.iter().map(|d| d.frames).sum(),
         front: SideForce::pooled(&all.iter().filter_map(|d| d.front).collect::<Vec<_>>()),
         back: SideForce::pooled(&all.iter().filter_map(|d| d.back).collect::<Vec<_>>()),
+        front_above_tip: SideForce::pooled(
+            &all.iter()
+                .filter_map(|d| d.front_above_tip)
+                .collect::<Vec<_>>(),
+        ),
     })
 }

@@ -377,7 +377,8 @@ fn predictor_lines(solved: &Solved, scene: &Scene, face: &Face, json: Option<Str
     vec![mckyes, rft]
 }
 
-/// The direct DEM's lines: total, front and back of the blade, with their standard errors.
+/// The direct DEM's lines: total, front (and its part above the tip, ESPM's face) and back of
+/// the blade, with their standard errors.
 fn dem_lines(solved: &Solved, face: &Face, cost: RunCost, json: Option<String>) -> Vec<Line> {
     let Some(d) = &solved.report.dem else {
         let mut l = Line::new(Kind::Dem, "DEM total");
@@ -393,7 +394,11 @@ fn dem_lines(solved: &Solved, face: &Face, cost: RunCost, json: Option<String>) 
         l
     };
     let mut out = vec![line("DEM total", [d.fx, d.fy], [d.fx_stderr, d.fy_stderr])];
-    for (name, side) in [("DEM front", d.front), ("DEM back", d.back)] {
+    for (name, side) in [
+        ("DEM front", d.front),
+        ("DEM front above the tip", d.front_above_tip),
+        ("DEM back", d.back),
+    ] {
         match side {
             Some(s) => out.push(line(
                 name,
