@@ -7,6 +7,9 @@
 //! (`crate::dump::contacts`; atom 1 the disc, the force that on the disc), from which the
 //! pipeline splits the plough's force by side of the blade.
 //!
+//! During a run the files go through a [`Writer`]: a thread of its own writes each (atomically,
+//! synced to disk), so that the DEM steps on while the disk syncs.
+//!
 //! Values are rounded before writing so that files stay small: positions to 1e-6 (absolute),
 //! velocities, forces and pressures to 7 significant digits; radii exactly. The box is
 //! [0, bed_length] × [min(0, lowest bottom), top] × [−0.5, 0.5] with boundary flags `ff fm pp`,
@@ -20,8 +23,9 @@ use crate::dump::write::{Style, WriteError, box_flags, write_frame_part};
 use crate::dump::{Boundary, Frame, SimBox};
 use crate::util::fs::write_atomic;
 use rayon::prelude::*;
-use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{SyncSender, sync_channel};
+use std::thread::JoinHandle;
 
 /// The columns of every frame.
 pub const COLUMNS: [&str; 10] = [
@@ -123,20 +127,25 @@ pub fn contacts(sys: &System) -> Vec<Contact> {
         .collect()
 }
 
-/// Writes the plough's contacts at `frame`'s step to `dir/contacts.<timestep>.txt`, with
-/// `frame`'s box.
-pub fn write_contacts(dir: &Path, sys: &System, frame: &Frame) -> Result<PathBuf, DemError> {
+/// The file of the plough's contacts at `frame`'s step, `dir/contacts.<timestep>.txt` with
+/// `frame`'s box, and its text.
+pub fn contacts_file(dir: &Path, sys: &System, frame: &Frame) -> (PathBuf, Vec<u8>) {
     let path = dir.join(format!("contacts.{}.txt", frame.timestep));
     let b = &frame.sim_box;
     let text = render(frame.timestep, b.lo, b.hi, &box_flags(b), &contacts(sys));
-    write_atomic(&path, text.as_bytes())?;
+    (path, text.into_bytes())
+}
+
+/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed).
+pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
+    let (path, bytes) = dump_file(dir, frame)?;
+    write_atomic(&path, &bytes)?;
     Ok(path)
 }
 
-/// Writes `frame` to `dir/dump.<timestep>.txt` (temporary name, then renamed), its rows
-/// formatted in one part per thread of the current rayon pool (the text does not depend on
-/// the parts).
-pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
+/// The file of `frame`, `dir/dump.<timestep>.txt`, and its text, its rows formatted in one
+/// part per thread of the current rayon pool (the text does not depend on the parts).
+pub fn dump_file(dir: &Path, frame: &Frame) -> Result<(PathBuf, Vec<u8>), DemError> {
     let path = dir.join(format!("dump.{}.txt", frame.timestep));
     let (n, parts) = (frame.len(), rayon::current_num_threads().max(1));
     let pieces: Vec<Result<Vec<u8>, WriteError>> = (0..parts)
@@ -155,8 +164,76 @@ pub fn write_dump(dir: &Path, frame: &Frame) -> Result<PathBuf, DemError> {
             source: std::io::Error::other(e.to_string()),
         })?);
     }
-    write_atomic(&path, &bytes)?;
-    Ok(path)
+    Ok((path, bytes))
+}
+
+/// Files waiting for the [`Writer`]'s thread at most: a few frames' worth of memory.
+const QUEUE: usize = 8;
+
+/// A thread that writes the files handed to it, in order, each atomically and synced
+/// (`write_atomic`: two fsyncs, about 5 ms a file on the benchmark machine's disk, 20% of a
+/// paper-scene ploughing run's wall time when the DEM waited for them). After its first
+/// error it writes nothing more; [`Writer::write`] or [`Writer::finish`] returns that error.
+pub struct Writer {
+    queue: Option<SyncSender<(PathBuf, Vec<u8>)>>,
+    thread: Option<JoinHandle<Result<(), DemError>>>,
+}
+
+impl Writer {
+    pub fn new() -> Writer {
+        let (queue, files) = sync_channel::<(PathBuf, Vec<u8>)>(QUEUE);
+        let thread = std::thread::spawn(move || {
+            // ends at the first error, which closes the queue
+            for (path, bytes) in files {
+                write_atomic(&path, &bytes)?;
+            }
+            Ok(())
+        });
+        Writer {
+            queue: Some(queue),
+            thread: Some(thread),
+        }
+    }
+
+    /// Queues `bytes` for `path` (waits while the queue is full); the writer's error once it
+    /// has failed.
+    pub fn write(&mut self, path: PathBuf, bytes: Vec<u8>) -> Result<(), DemError> {
+        let sent = self.queue.as_ref().map(|q| q.send((path, bytes)));
+        match sent {
+            Some(Ok(())) => Ok(()),
+            _ => self.join(),
+        }
+    }
+
+    /// Waits until every queued file is written; the first error.
+    pub fn finish(mut self) -> Result<(), DemError> {
+        self.join()
+    }
+
+    fn join(&mut self) -> Result<(), DemError> {
+        self.queue = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(result)) => result,
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Default for Writer {
+    fn default() -> Self {
+        Writer::new()
+    }
+}
+
+impl Drop for Writer {
+    /// Waits for the queued files (an error of theirs is lost: call [`Writer::finish`]).
+    fn drop(&mut self) {
+        self.queue = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 /// The plough's force history, `step time fx fy` per output step.
@@ -193,14 +270,9 @@ impl ForceLog {
         self.rows
     }
 
-    /// Writes `dir/plough_force.txt`.
-    pub fn write(&self, dir: &Path) -> Result<(), DemError> {
-        let path = dir.join("plough_force.txt");
-        let mut bytes = Vec::new();
-        bytes
-            .write_all(self.text.as_bytes())
-            .expect("writing to memory");
-        Ok(write_atomic(&path, &bytes)?)
+    /// The file `dir/plough_force.txt` and its text.
+    pub fn file(&self, dir: &Path) -> (PathBuf, Vec<u8>) {
+        (dir.join("plough_force.txt"), self.text.clone().into_bytes())
     }
 }
 
@@ -214,6 +286,29 @@ mod tests {
         assert_eq!(round_sig(-0.000123456789, 3), -0.000123);
         assert_eq!(round_sig(0.0, 7), 0.0);
         assert_eq!(round_fixed(51.23456789), 51.234568);
+    }
+
+    #[test]
+    fn the_writer_writes_in_order_and_returns_its_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut w = Writer::new();
+        for k in 0..20 {
+            let path = dir.path().join(format!("f{k}"));
+            w.write(path, format!("{k}\n").into_bytes()).unwrap();
+        }
+        w.finish().unwrap();
+        for k in 0..20 {
+            let text = std::fs::read_to_string(dir.path().join(format!("f{k}"))).unwrap();
+            assert_eq!(text, format!("{k}\n"));
+        }
+        // a file where a directory should be: the write fails, and the failure comes back
+        std::fs::write(dir.path().join("plain"), "x").unwrap();
+        let mut w = Writer::new();
+        let bad = dir.path().join("plain").join("f");
+        let first = w.write(bad, b"y".to_vec());
+        let later = (0..3 * QUEUE)
+            .try_for_each(|k| w.write(dir.path().join(format!("g{k}")), b"z".to_vec()));
+        assert!(first.is_err() || later.is_err() || w.finish().is_err());
     }
 
     #[test]

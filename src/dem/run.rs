@@ -7,7 +7,7 @@
 //! shortest collision time, a bed not at rest after settling).
 
 use super::bed::{self, Bed};
-use super::output::{self, ForceLog};
+use super::output::{self, ForceLog, Writer};
 use super::plough;
 use super::system::System;
 use super::{DemError, law::ContactLaw};
@@ -204,17 +204,31 @@ fn plough_stage(
 ) -> Result<usize, DemError> {
     let bar = bar(opts, steps, "ploughing");
     let mut log = ForceLog::new();
-    let frames = run_dumping(scene, sys, steps, 0, dumpdir, &bar, |sys, frame| {
-        output::write_contacts(dumpdir, sys, frame)?;
-        log.push(frame.timestep, sys.time(), sys.driven_force())
-    })?;
-    log.write(dumpdir)?;
+    let mut writer = Writer::new();
+    let frames = run_dumping(
+        scene,
+        sys,
+        steps,
+        0,
+        dumpdir,
+        &bar,
+        &mut writer,
+        |sys, frame, w| {
+            let (path, bytes) = output::contacts_file(dumpdir, sys, frame);
+            w.write(path, bytes)?;
+            log.push(frame.timestep, sys.time(), sys.driven_force())
+        },
+    )?;
+    let (path, bytes) = log.file(dumpdir);
+    writer.write(path, bytes)?;
+    writer.finish()?;
     Ok(frames)
 }
 
-/// Runs `sys` to `steps` steps past step `origin`, writing a dump frame (timestep: steps since
-/// `origin`) every `dem.dump_every` steps and at the start, calling `each(sys, frame)` after
-/// each frame; returns the frames written.
+/// Runs `sys` to `steps` steps past step `origin`, handing a dump frame (timestep: steps
+/// since `origin`) to `writer` every `dem.dump_every` steps and at the start, calling
+/// `each(sys, frame, writer)` after each frame; returns the frames made.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_dumping(
     scene: &Scene,
     sys: &mut System,
@@ -222,7 +236,8 @@ pub(crate) fn run_dumping(
     origin: u64,
     dumpdir: &Path,
     bar: &indicatif::ProgressBar,
-    mut each: impl FnMut(&System, &Frame) -> Result<(), DemError>,
+    writer: &mut Writer,
+    mut each: impl FnMut(&System, &Frame, &mut Writer) -> Result<(), DemError>,
 ) -> Result<usize, DemError> {
     let every = scene.dem.dump_every;
     let mut frames = 0;
@@ -230,8 +245,9 @@ pub(crate) fn run_dumping(
         let n = sys.step_count() - origin;
         if n.is_multiple_of(every) {
             let frame = output::frame(sys, n, scene.dem.bed_length);
-            output::write_dump(dumpdir, &frame)?;
-            each(sys, &frame)?;
+            let (path, bytes) = output::dump_file(dumpdir, &frame)?;
+            writer.write(path, bytes)?;
+            each(sys, &frame, writer)?;
             frames += 1;
             bar.set_position(n);
         }
