@@ -1,6 +1,6 @@
 //! A persistent team of threads for the DEM's steps: spawned once per call of
 //! [`System::run`](super::System::run), each member owning a fixed contiguous range of bodies,
-//! members meeting at a spin-then-yield [`Barrier`] between the phases of a step.
+//! members meeting at a spin-then-sleep [`Barrier`] between the phases of a step.
 //!
 //! Why not a rayon pass per phase: a step of the demo scene (~4000 grains) is ~150 µs of work
 //! on one core, so each phase is tens of µs, and waking and joining pool workers for every
@@ -13,23 +13,30 @@
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
-/// How long a waiting member spins before it starts yielding its core: longer than the
-/// imbalance of a phase (a few µs of tens), far shorter than a scheduler's time slice.
+/// How long a waiting member spins before it sleeps: longer than the imbalance of a phase
+/// (a few µs of tens), far shorter than a scheduler's time slice.
 const SPIN_TIME: Duration = Duration::from_micros(50);
 
 /// A reusable barrier for a fixed team: spins (the waits between phases of a µs-scale step
-/// are far shorter than a futex sleep and wake-up), then yields its core on every round, so
-/// that on an oversubscribed machine the members still being worked on get the CPU instead of
-/// a livelock. A member that panics poisons it: every waiting or later member panics too, so
-/// that the team's scope ends instead of hanging.
+/// are far shorter than a futex sleep and wake-up), then sleeps on a condition variable.
+/// Sleeping matters on a loaded machine: a member whose partner was preempted frees its core,
+/// where the scheduler can then run the partner, instead of spinning (or yielding, which
+/// hands the core only to tasks queued on that same core) until the partner's core is given
+/// back. A member that panics poisons it: every waiting or later member panics too, so that
+/// the team's scope ends instead of hanging.
 #[derive(Debug)]
 pub struct Barrier {
     size: usize,
     arrived: AtomicUsize,
     generation: AtomicUsize,
     poisoned: AtomicBool,
+    /// Members asleep or about to sleep (changed under `lock`).
+    sleepers: AtomicUsize,
+    lock: Mutex<()>,
+    wake: Condvar,
 }
 
 impl Barrier {
@@ -39,6 +46,9 @@ impl Barrier {
             arrived: AtomicUsize::new(0),
             generation: AtomicUsize::new(0),
             poisoned: AtomicBool::new(false),
+            sleepers: AtomicUsize::new(0),
+            lock: Mutex::new(()),
+            wake: Condvar::new(),
         }
     }
 
@@ -50,27 +60,54 @@ impl Barrier {
         let generation = self.generation.load(Ordering::Acquire);
         if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.size {
             self.arrived.store(0, Ordering::Relaxed);
-            self.generation.fetch_add(1, Ordering::Release);
+            // SeqCst with the sleepers' count below: either a sleeper sees the new
+            // generation before it sleeps, or this sees the sleeper and wakes it
+            self.generation.fetch_add(1, Ordering::SeqCst);
+            if self.sleepers.load(Ordering::SeqCst) > 0 {
+                self.wake_all();
+            }
             return;
         }
         let start = Instant::now();
-        let mut spinning = true;
         let mut rounds = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
-            assert!(
-                !self.poisoned.load(Ordering::Relaxed),
-                "another member of the DEM team panicked"
-            );
+            self.check_poison();
             rounds = rounds.wrapping_add(1);
-            if spinning && rounds.is_multiple_of(64) {
-                spinning = start.elapsed() < SPIN_TIME;
+            if rounds.is_multiple_of(64) && start.elapsed() >= SPIN_TIME {
+                self.sleep(generation);
+                return;
             }
-            if spinning {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
+            std::hint::spin_loop();
         }
+    }
+
+    /// Sleeps until the generation moves past `generation` (or the barrier is poisoned).
+    fn sleep(&self, generation: usize) {
+        let guard = self.lock.lock().unwrap_or_else(PoisonError::into_inner);
+        self.sleepers.fetch_add(1, Ordering::SeqCst);
+        let waiting = |_: &mut ()| {
+            self.generation.load(Ordering::SeqCst) == generation
+                && !self.poisoned.load(Ordering::SeqCst)
+        };
+        let guard = self
+            .wake
+            .wait_while(guard, waiting)
+            .unwrap_or_else(PoisonError::into_inner);
+        self.sleepers.fetch_sub(1, Ordering::SeqCst);
+        drop(guard);
+        self.check_poison();
+    }
+
+    fn wake_all(&self) {
+        let _guard = self.lock.lock().unwrap_or_else(PoisonError::into_inner);
+        self.wake.notify_all();
+    }
+
+    fn check_poison(&self) {
+        assert!(
+            !self.poisoned.load(Ordering::Relaxed),
+            "another member of the DEM team panicked"
+        );
     }
 }
 
@@ -80,7 +117,8 @@ struct PoisonOnPanic<'a>(&'a Barrier);
 impl Drop for PoisonOnPanic<'_> {
     fn drop(&mut self) {
         if std::thread::panicking() {
-            self.0.poisoned.store(true, Ordering::Relaxed);
+            self.0.poisoned.store(true, Ordering::SeqCst);
+            self.0.wake_all();
         }
     }
 }
@@ -275,6 +313,25 @@ mod tests {
             seen
         });
         assert_eq!(leader_sum, size * rounds * (rounds + 1) / 2);
+    }
+
+    #[test]
+    fn members_asleep_at_the_barrier_wake_for_a_late_one() {
+        let size = 3;
+        let counter = AtomicUsize::new(0);
+        let rounds = 20;
+        run(size, |m| {
+            for round in 0..rounds {
+                if m.rank == round % size {
+                    // far longer than the spin: the others go to sleep
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                counter.fetch_add(1, Ordering::Relaxed);
+                m.barrier.wait();
+                assert_eq!(counter.load(Ordering::Relaxed), size * (round + 1));
+                m.barrier.wait();
+            }
+        });
     }
 
     #[test]
