@@ -15,8 +15,8 @@
 //!
 //! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), in two phases
 //! per step over the current buffer (x^n, v^{n−½}), run by a team of threads (`team.rs`)
-//! spawned once per [`System::run`], each member owning a contiguous range of bodies (of
-//! about equal work, re-split at each list build). Phase A: each contact is computed once,
+//! spawned once per [`System::run`], each member owning a contiguous range of bodies in each
+//! phase (of about equal measured time in that phase, re-split at each list build). Phase A: each contact is computed once,
 //! by the body whose (half) neighbour row lists it, which writes the pair's force for its
 //! partner at the pair's place in the transposed list and sums its own pairs, walls and
 //! weight. Barrier. Phase B: each body adds the reactions of the pairs its partners own, read
@@ -553,7 +553,7 @@ impl System {
             wall_xi: Raw::of(&mut self.wall_xi),
             rows: Raw::of(&mut self.rows),
             slots: (0..size).map(|_| Slot::default()).collect(),
-            busy: (0..size).map(|_| Slot::default()).collect(),
+            busy: (0..PHASES * size).map(|_| Slot::default()).collect(),
             failed: AtomicBool::new(false),
             built: LeaderCell::new(&mut built),
         };
@@ -561,11 +561,7 @@ impl System {
         let (last, rebuild) = team::run(size, |m| {
             shared.member::<F, R, S>(m, first..first + count, rebuild, step0)
         });
-        let busy = shared
-            .busy
-            .iter()
-            .map(|t| t.0.load(Ordering::Relaxed) as f64);
-        let busy = busy.collect();
+        let busy = shared.busy_times(size);
         drop(shared);
         let (error, rebuilds) = (built.error.take(), built.rebuilds);
         self.split = Split {
@@ -588,47 +584,58 @@ impl System {
 /// barriers around it.
 const MIN_BODIES_PER_MEMBER: usize = 64;
 
-/// How the bodies are split among the members of a team: their ranges, and the time each
-/// spent in the phases of a step on its range since the ranges were set (ns; the next split
+/// The phases of a step that the members share, each split among them by its own cost (a
+/// barrier ends each, so each must be even): marking the sleepers a moving body touches
+/// (sleeping only), the forces of owned pairs (phase A), the reactions and the update
+/// (phase B).
+const MARK: usize = 0;
+const FORCES: usize = 1;
+const INTEGRATE: usize = 2;
+const PHASES: usize = 3;
+
+/// How the bodies are split among the members of a team: per phase, their ranges, and the
+/// time each spent in that phase on its range since the ranges were set (ns; the next split
 /// evens it out).
 #[derive(Debug, Clone, Default)]
 struct Split {
-    ranges: Vec<Range<usize>>,
-    busy: Vec<f64>,
+    ranges: [Vec<Range<usize>>; PHASES],
+    busy: [Vec<f64>; PHASES],
 }
 
 impl Split {
-    /// The ranges for `size` members over `list` (n bodies), of about equal expected time: a
-    /// body weighs 4, each entry of the list 1 in its owner's row and 1 in its partner's
-    /// transposed row (by count before the first build), each weight unit of a range costing
-    /// what it cost under the previous split (when every member of the same team measured
-    /// some time). The physics does not depend on the split.
-    fn balanced(&self, list: &NeighbourList, n: usize, size: usize) -> Vec<Range<usize>> {
+    /// Per phase, the ranges for `size` members over `list` (n bodies), of about equal
+    /// expected time: a body weighs 2 and each entry of its own row (phase A) or of its
+    /// transposed row (phase B) 1; marking: 1 per body and per entry of both rows; by count
+    /// before the first build. Each weight unit of a range costs what it cost under the
+    /// previous split (when every member of the same team measured some time in that phase).
+    /// The physics does not depend on the split.
+    fn balanced(&self, list: &NeighbourList, n: usize, size: usize) -> [Vec<Range<usize>>; PHASES] {
         let built = list.len() == n;
-        let weight = |b: usize| {
-            if built {
-                (4 * b + list.start[b] + list.t_start[b]) as f64
-            } else {
-                b as f64
-            }
-        };
-        let measured = self.ranges.len() == size && self.busy.iter().all(|&t| t > 0.0);
-        let rates: Vec<f64> = self
-            .ranges
-            .iter()
-            .zip(&self.busy)
-            .map(|(r, &t)| t / (weight(r.end) - weight(r.start)).max(1.0))
-            .collect();
-        let cost = |b: usize| {
-            if !measured {
-                return weight(b);
-            }
-            let part = |(r, rate): (&Range<usize>, &f64)| {
-                rate * (weight(b.clamp(r.start, r.end)) - weight(r.start))
+        std::array::from_fn(|phase| {
+            let weight = |b: usize| match (built, phase) {
+                (false, _) => b as f64,
+                (true, MARK) => (b + list.start[b] + list.t_start[b]) as f64,
+                (true, FORCES) => (2 * b + list.start[b]) as f64,
+                (true, _) => (2 * b + list.t_start[b]) as f64,
             };
-            self.ranges.iter().zip(&rates).map(part).sum()
-        };
-        (0..size).map(|k| team::split(n, size, k, cost)).collect()
+            let (ranges, busy) = (&self.ranges[phase], &self.busy[phase]);
+            let measured = ranges.len() == size && busy.iter().all(|&t| t > 0.0);
+            let rates: Vec<f64> = ranges
+                .iter()
+                .zip(busy)
+                .map(|(r, &t)| t / (weight(r.end) - weight(r.start)).max(1.0))
+                .collect();
+            let cost = |b: usize| {
+                if !measured {
+                    return weight(b);
+                }
+                let part = |(r, rate): (&Range<usize>, &f64)| {
+                    rate * (weight(b.clamp(r.start, r.end)) - weight(r.start))
+                };
+                ranges.iter().zip(&rates).map(part).sum()
+            };
+            (0..size).map(|k| team::split(n, size, k, cost)).collect()
+        })
     }
 }
 
@@ -652,8 +659,8 @@ struct Built<'a> {
     /// Positions at the build (the list's input).
     pos: &'a mut Vec<[f64; 2]>,
     cells: Option<Cells>,
-    /// Per member, its bodies.
-    ranges: Vec<Range<usize>>,
+    /// Per phase, per member: its bodies.
+    ranges: [Vec<Range<usize>>; PHASES],
     rebuilds: u64,
     error: Option<DemError>,
 }
@@ -674,7 +681,8 @@ struct Shared<'a> {
     /// One buffer of rows per member, for list builds.
     rows: Raw<Rows>,
     slots: Vec<Slot>,
-    /// Per member: ns spent in the phases of steps since its range was set.
+    /// Per phase and member (`phase * size + rank`): ns spent in that phase since its
+    /// range was set.
     busy: Vec<Slot>,
     /// A build found the positions unusable (the error is in `built`).
     failed: AtomicBool,
@@ -705,27 +713,46 @@ impl Shared<'_> {
             }
             let kick = if k == 0 { 0.5 } else { 1.0 };
             // SAFETY: `built` changes only inside `build`, between barriers.
-            let range = unsafe { self.built.get() }.ranges[m.rank].clone();
+            let ranges = &unsafe { self.built.get() }.ranges;
+            let range = |phase: usize| ranges[phase][m.rank].clone();
             if S {
-                self.mark_awake(range.clone(), cur);
+                let t = Instant::now();
+                self.mark_awake(range(MARK), cur);
+                self.add_busy(MARK, m, t);
                 m.barrier.wait();
             }
-            let t0 = Instant::now();
-            self.forces::<F, R, S>(range.clone(), cur, kick);
-            let t1 = Instant::now();
+            let t = Instant::now();
+            self.forces::<F, R, S>(range(FORCES), cur, kick);
+            self.add_busy(FORCES, m, t);
             m.barrier.wait();
-            let t2 = Instant::now();
-            let d2 = self.integrate::<R, S>(range, cur, nxt, kick);
-            let busy = (t1 - t0) + t2.elapsed();
-            self.busy[m.rank]
-                .0
-                .fetch_add(busy.as_nanos() as u64, Ordering::Relaxed);
+            let t = Instant::now();
+            let d2 = self.integrate::<R, S>(range(INTEGRATE), cur, nxt, kick);
+            self.add_busy(INTEGRATE, m, t);
             self.slots[m.rank].0.store(d2.to_bits(), Ordering::Relaxed);
             m.barrier.wait();
             let max = self.slots.iter().map(|s| s.0.load(Ordering::Relaxed));
             rebuild = max.map(f64::from_bits).fold(0.0, f64::max) > half_skin2;
         }
         (last, rebuild)
+    }
+
+    /// Adds the time since `start` to member `m`'s time in `phase`.
+    fn add_busy(&self, phase: usize, m: Member, start: Instant) {
+        let ns = start.elapsed().as_nanos() as u64;
+        self.busy[phase * m.size + m.rank]
+            .0
+            .fetch_add(ns, Ordering::Relaxed);
+    }
+
+    /// Per phase, per member: the time spent since the ranges were set (ns).
+    fn busy_times(&self, size: usize) -> [Vec<f64>; PHASES] {
+        std::array::from_fn(|phase| {
+            let slots = &self.busy[phase * size..(phase + 1) * size];
+            slots
+                .iter()
+                .map(|t| t.0.load(Ordering::Relaxed) as f64)
+                .collect()
+        })
     }
 
     /// A list build by the whole team: the leader wraps and checks the positions and sorts
@@ -775,7 +802,7 @@ impl Shared<'_> {
     fn rows_of_member(&self, rank: usize) {
         // SAFETY: the leader writes `built` only while the others wait.
         let b = unsafe { self.built.get() };
-        let range = b.ranges[rank].clone();
+        let range = b.ranges[FORCES][rank].clone();
         let input = self.input(b.pos);
         let cells = b.cells.as_ref().expect("cells of the build");
         // SAFETY: each member writes its own buffer and its own bodies' walls.
@@ -799,12 +826,12 @@ impl Shared<'_> {
         b.react.clear();
         b.react.resize(b.list.nbr.len(), Reaction::default());
         b.react_raw = Raw::of(b.react);
-        let busy = self.busy.iter().map(|t| t.0.load(Ordering::Relaxed) as f64);
+        let size = b.ranges[FORCES].len();
         let split = Split {
             ranges: std::mem::take(&mut b.ranges),
-            busy: busy.collect(),
+            busy: self.busy_times(size),
         };
-        b.ranges = split.balanced(b.list, b.pos.len(), split.ranges.len());
+        b.ranges = split.balanced(b.list, b.pos.len(), size);
         self.busy
             .iter()
             .for_each(|t| t.0.store(0, Ordering::Relaxed));

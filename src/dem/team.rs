@@ -1,6 +1,6 @@
 //! A persistent team of threads for the DEM's steps: spawned once per call of
-//! [`System::run`](super::System::run), each member owning a fixed contiguous range of bodies,
-//! members meeting at a spin-then-sleep [`Barrier`] between the phases of a step.
+//! [`System::run`](super::System::run), each member owning a contiguous range of bodies in
+//! each phase, members meeting at a spin-then-sleep [`Barrier`] between the phases of a step.
 //!
 //! Why not a rayon pass per phase: a step of the demo scene (~4000 grains) is ~150 µs of work
 //! on one core, so each phase is tens of µs, and waking and joining pool workers for every
