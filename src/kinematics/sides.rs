@@ -35,6 +35,29 @@ pub struct Sides {
     pub front_above_tip: Option<[f64; 2]>,
 }
 
+impl Sides {
+    /// No force yet; the front's part above the tip kept when `tip_height` is given.
+    fn new(tip_height: Option<f64>) -> Sides {
+        Sides {
+            front_above_tip: tip_height.map(|_| [0.0; 2]),
+            ..Sides::default()
+        }
+    }
+
+    /// Adds `other`'s forces (another rank's piece of the same timestep).
+    fn add(&mut self, other: &Sides) {
+        let sum = |a: &mut [f64; 2], b: [f64; 2]| {
+            a[0] += b[0];
+            a[1] += b[1];
+        };
+        sum(&mut self.front, other.front);
+        sum(&mut self.back, other.back);
+        if let (Some(a), Some(b)) = (self.front_above_tip.as_mut(), other.front_above_tip) {
+            sum(a, b);
+        }
+    }
+}
+
 /// [`Sides`] of one timestep's contacts; `tip_height`, the vertical coordinate of the tip's
 /// centre, splits the front by height.
 pub fn side_forces(
@@ -45,10 +68,7 @@ pub fn side_forces(
     tip_height: Option<f64>,
 ) -> Sides {
     let v = plane.vertical_axis();
-    let mut s = Sides {
-        front_above_tip: tip_height.map(|_| [0.0; 2]),
-        ..Sides::default()
-    };
+    let mut s = Sides::new(tip_height);
     for c in contacts {
         let (first, second) = (plough.contains(&c.id[0]), plough.contains(&c.id[1]));
         if first == second {
@@ -58,20 +78,20 @@ pub fn side_forces(
             true => (c.pos[0], c.pos[1], 1.0),
             false => (c.pos[1], c.pos[0], -1.0),
         };
-        let ahead = normal[0] * (grain[0] - disc[0]) + normal[1] * (grain[v] - disc[v]);
-        let side = if ahead > 0.0 {
-            &mut s.front
-        } else {
-            &mut s.back
+        let add = |a: &mut [f64; 2]| {
+            a[0] += sign * c.force[0];
+            a[1] += sign * c.force[v];
         };
-        side[0] += sign * c.force[0];
-        side[1] += sign * c.force[v];
-        if let (true, Some(above), Some(tip)) =
-            (ahead > 0.0, s.front_above_tip.as_mut(), tip_height)
+        let ahead = normal[0] * (grain[0] - disc[0]) + normal[1] * (grain[v] - disc[v]);
+        if ahead <= 0.0 {
+            add(&mut s.back);
+            continue;
+        }
+        add(&mut s.front);
+        if let (Some(above), Some(tip)) = (s.front_above_tip.as_mut(), tip_height)
             && grain[v] >= tip
         {
-            above[0] += sign * c.force[0];
-            above[1] += sign * c.force[v];
+            add(above);
         }
     }
     s
@@ -109,18 +129,7 @@ pub fn sides_by_step(
         for f in frames {
             let tip = tips.get(&f.timestep).copied();
             let s = side_forces(&f.contacts, plough, plane, normal, tip);
-            let sum = out.entry(f.timestep).or_insert(Sides {
-                front_above_tip: tip.map(|_| [0.0; 2]),
-                ..Sides::default()
-            });
-            for c in 0..2 {
-                sum.front[c] += s.front[c];
-                sum.back[c] += s.back[c];
-            }
-            if let (Some(sum), Some(part)) = (sum.front_above_tip.as_mut(), s.front_above_tip) {
-                sum[0] += part[0];
-                sum[1] += part[1];
-            }
+            out.entry(f.timestep).or_insert(Sides::new(tip)).add(&s);
         }
     }
     out
