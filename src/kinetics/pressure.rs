@@ -103,11 +103,9 @@ struct DirectionField {
     dy_yy: Vec<Option<f64>>,
 }
 
-fn direction_field(
-    kin: &Kinematics,
-    face: &Face,
-    smoother: Option<Smoother>,
-) -> Result<DirectionField, KineticsError> {
+/// D̂ = D/|D| (xx, xy, yy) at the valid nodes of the bed where |D| > 0, NaN elsewhere; and
+/// those nodes.
+fn unit_direction(kin: &Kinematics, face: &Face) -> ([Vec<f64>; 3], Vec<bool>) {
     let g = &kin.grid;
     let ok: Vec<bool> = (0..g.len())
         .map(|k| {
@@ -120,7 +118,16 @@ fn direction_field(
             .map(|k| if ok[k] { f[k] / kin.dnorm[k] } else { f64::NAN })
             .collect()
     };
-    let d = [unit(&kin.dxx), unit(&kin.dxy), unit(&kin.dyy)];
+    ([unit(&kin.dxx), unit(&kin.dxy), unit(&kin.dyy)], ok)
+}
+
+fn direction_field(
+    kin: &Kinematics,
+    face: &Face,
+    smoother: Option<Smoother>,
+) -> Result<DirectionField, KineticsError> {
+    let g = &kin.grid;
+    let (d, ok) = unit_direction(kin, face);
     let smoothed;
     let of: [&[f64]; 3] = match smoother {
         None => [&d[0], &d[1], &d[2]],
@@ -180,8 +187,8 @@ pub fn solve(
     }
     let mut ode_a = vec![f64::NAN; g.len()];
     let (step_error, mut warnings) = if setup.least_squares {
-        let dir = direction_field(kin, setup.face, None)?;
-        least_squares_solve(kin, setup, &dir, &runs, &mut p)?
+        let (dhat, _) = unit_direction(kin, setup.face);
+        least_squares_solve(kin, setup, &dhat, &runs, &mut p)?
     } else {
         let dir = direction_field(kin, setup.face, setup.direction_smoother)?;
         let mut diag = Diagnostics {
@@ -229,7 +236,7 @@ fn integrated_runs(kin: &Kinematics, setup: &PressureSetup) -> Vec<RowRun> {
 fn least_squares_solve(
     kin: &Kinematics,
     setup: &PressureSetup,
-    dir: &DirectionField,
+    dhat: &[Vec<f64>; 3],
     runs: &[RowRun],
     p: &mut [f64],
 ) -> Result<(f64, Vec<String>), KineticsError> {
@@ -240,7 +247,7 @@ fn least_squares_solve(
             unknown[g.index(ix, r.iy)] = true;
         }
     }
-    let (m, body) = box_coefficients(kin, setup, dir);
+    let (m, body) = box_coefficients(kin, setup, dhat);
     // Corners: the bed ahead of the face, and under the tip's row only at X ≥ 0 (the furrow
     // behind the tip lies under the blade, cut off from the heap).
     let start: Vec<f64> = (0..g.len())
@@ -306,13 +313,13 @@ fn least_squares_solve(
 fn box_coefficients(
     kin: &Kinematics,
     setup: &PressureSetup,
-    dir: &DirectionField,
+    dhat: &[Vec<f64>; 3],
 ) -> ([Vec<f64>; 3], [Vec<f64>; 2]) {
     let n = kin.grid.len();
-    let flows = |k: usize| setup.region.flowing[k] && dir.d[0][k].is_finite();
+    let flows = |k: usize| setup.region.flowing[k] && dhat[0][k].is_finite();
     let m = |c: usize, diagonal: f64| -> Vec<f64> {
         (0..n)
-            .map(|k| if flows(k) { setup.k * dir.d[c][k] } else { 0.0 } - diagonal)
+            .map(|k| if flows(k) { setup.k * dhat[c][k] } else { 0.0 } - diagonal)
             .collect()
     };
     let rho = setup.rho;
