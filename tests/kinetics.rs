@@ -399,6 +399,36 @@ impl Manufactured {
     }
 }
 
+/// What a convergence study on the manufactured solution must show: the error ratios of p
+/// and F between successive halvings of h, the discretisation estimate over the true p error,
+/// and the warning that names the estimate where it passes 2%.
+struct Orders {
+    p: std::ops::Range<f64>,
+    f: std::ops::Range<f64>,
+    estimate: std::ops::Range<f64>,
+    warning: &'static str,
+}
+
+impl Orders {
+    /// Checks `runs` (p error, F error, result), from the coarsest h to the finest.
+    fn check(&self, phi: f64, runs: &[(f64, f64, KineticsResult)]) {
+        for w in runs.windows(2) {
+            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
+            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
+            assert!(self.p.contains(&rp), "phi {phi}: p error ratio {rp}");
+            assert!(self.f.contains(&rf), "phi {phi}: F error ratio {rf}");
+        }
+        for (ep, _, res) in runs {
+            let ratio = res.step_error / ep;
+            assert!(
+                self.estimate.contains(&ratio),
+                "phi {phi}: estimate/error {ratio}"
+            );
+            assert_eq!(warned(res, self.warning), res.step_error > 0.02);
+        }
+    }
+}
+
 #[test]
 fn manufactured_solution_recovers_p_and_f_at_second_order() {
     for phi in [10.0, 25.0, 38.0] {
@@ -414,22 +444,15 @@ fn manufactured_solution_recovers_p_and_f_at_second_order() {
             let g = res.grid;
             assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
         }
-        for w in runs.windows(2) {
-            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
-            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
-            assert!((3.2..5.0).contains(&rp), "phi {phi}: p error ratio {rp}");
-            assert!((3.0..5.5).contains(&rf), "phi {phi}: F error ratio {rf}");
-        }
         // The step-doubling estimate sees the ODE's part of the error (not that of the
         // differences of D̂): the right order of magnitude, and a warning where it is large.
-        for (ep, _, res) in &runs {
-            let ratio = res.step_error / ep;
-            assert!(
-                (0.15..2.0).contains(&ratio),
-                "phi {phi}: estimate/error {ratio}"
-            );
-            assert_eq!(warned(res, "step doubling"), res.step_error > 0.02);
-        }
+        let orders = Orders {
+            p: 3.2..5.0,
+            f: 3.0..5.5,
+            estimate: 0.15..2.0,
+            warning: "step doubling",
+        };
+        orders.check(phi, &runs);
         if phi < 30.0 {
             assert!(runs[1].0 < 5e-3 && runs[1].1 < 5e-3, "phi {phi}, h = 0.25");
         } else {
@@ -492,24 +515,14 @@ fn least_squares_pressure_recovers_p_and_f_at_second_order_and_resists_noise() {
                 res.warnings
             );
         }
-        for w in runs.windows(2) {
-            let (rp, rf) = (w[0].0 / w[1].0, w[0].1 / w[1].1);
-            eprintln!("phi {phi} ratios: p {rp:.2}, F {rf:.2}");
-            assert!((3.0..5.5).contains(&rp), "phi {phi}: p error ratio {rp}");
-            assert!((2.5..6.0).contains(&rf), "phi {phi}: F error ratio {rf}");
-        }
         // The 2h estimate is of the error's order, and warned about above 2%.
-        for (ep, _, res) in &runs {
-            let ratio = res.step_error / ep;
-            assert!(
-                (0.1..3.0).contains(&ratio),
-                "phi {phi}: estimate/error {ratio}"
-            );
-            assert_eq!(
-                warned(res, "least-squares pressure's"),
-                res.step_error > 0.02
-            );
-        }
+        let orders = Orders {
+            p: 3.0..5.5,
+            f: 2.5..6.0,
+            estimate: 0.1..3.0,
+            warning: "least-squares pressure's",
+        };
+        orders.check(phi, &runs);
     }
     // Noise of 10% of the shear rate in L, as for smooth-direction: the ODE's raw differences
     // of D̂ amplify it (p 5× off); the balances of σ, which never differentiate D̂ on its own,
