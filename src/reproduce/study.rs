@@ -403,7 +403,10 @@ pub fn run_mu(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
 /// saturation below (every scale ≤ 1, d ≤ 0.67), each against the seed-to-seed floor.
 pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let values = &ctx.lists.d_scale;
-    let s = strain_figure(ctx, dir, &ctx.base, Axis::D, values, |v| v <= 1.0 + 1e-9)?;
+    // Scales of d ≤ 0.67 (the saturation's) and of d ≥ 0.67 (the change's).
+    let fine_scale: fn(f64) -> bool = |v| v <= 1.0 + 1e-9;
+    let coarse_scale: fn(f64) -> bool = |v| v >= 1.0 - 1e-9;
+    let s = strain_figure(ctx, dir, &ctx.base, Axis::D, values, fine_scale)?;
     let d0 = ctx.base.large_diameter();
     let above = |e: &Erel| {
         (0..3)
@@ -415,14 +418,14 @@ pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
         .study
         .runs
         .iter()
-        .filter(|r| r.value >= 1.0 - 1e-9)
+        .filter(|r| coarse_scale(r.value))
         .collect();
     let nodes = line_nodes(&s.study.grid, s.study.line_y, 2.0 * ctx.base.plough.depth);
     let change = erel(&coarse, &nodes);
-    let fine = values.iter().filter(|&&v| v <= 1.0 + 1e-9).count();
+    let fine = values.iter().filter(|&&v| fine_scale(v)).count();
     let (changed, saturated) = (above(&change), fine >= 2 && above(&s.members) == 0);
     let grains: Vec<String> = s.study.runs.iter().map(|r| r.label.clone()).collect();
-    let ds = |keep: &dyn Fn(f64) -> bool| {
+    let ds = |keep: fn(f64) -> bool| {
         let d: Vec<String> = values
             .iter()
             .filter(|&&v| keep(v))
@@ -433,7 +436,7 @@ pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let saturation = if fine >= 2 {
         format!(
             "; d = {} (saturation): {}, {} of 3 above twice the floor",
-            ds(&|v| v <= 1.0 + 1e-9),
+            ds(fine_scale),
             s.members.text(),
             above(&s.members)
         )
@@ -466,7 +469,7 @@ pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
         ours: format!(
             "d = {} (the change): {}, {changed} of 3 components above twice the floor{saturation}; \
              noise floor {}",
-            ds(&|v| v >= 1.0 - 1e-9),
+            ds(coarse_scale),
             change.text(),
             s.floor.text(),
         ),
