@@ -211,8 +211,8 @@ pub fn dem_force(plough: &[PloughState], w: &Window, face: &Face) -> Option<DemF
         .collect();
     let f: Vec<[f64; 2]> = frames.iter().filter_map(|p| p.force).collect();
     let sides: Vec<Sides> = frames.iter().filter_map(|p| p.sides).collect();
-    let side = |of: fn(&Sides) -> [f64; 2]| {
-        SideForce::of_frames(&sides.iter().map(of).collect::<Vec<_>>(), face)
+    let side = |of: fn(&Sides) -> Option<[f64; 2]>| {
+        SideForce::of_frames(&sides.iter().filter_map(of).collect::<Vec<_>>(), face)
     };
     if f.is_empty() {
         return None;
@@ -229,12 +229,9 @@ pub fn dem_force(plough: &[PloughState], w: &Window, face: &Face) -> Option<DemF
         fx_stderr: sx,
         fy_stderr: sy,
         frames: f.len(),
-        front: side(|s| s.front),
-        back: side(|s| s.back),
-        front_above_tip: {
-            let above: Vec<[f64; 2]> = sides.iter().filter_map(|s| s.front_above_tip).collect();
-            SideForce::of_frames(&above, face)
-        },
+        front: side(|s| Some(s.front)),
+        back: side(|s| Some(s.back)),
+        front_above_tip: side(|s| s.front_above_tip),
     })
 }
 
