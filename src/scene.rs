@@ -147,6 +147,15 @@ pub enum MethodOption {
     /// the grains' slip (`wall-friction` with μ_w unbounded): a blade rough at the grain scale
     /// (the DEM's row of discs) shears the grains next to it, not its own contacts.
     RoughFace,
+    /// Each flowing run's starting value p(X_b) from the DEM's own pressure (5.7) as a
+    /// continuum stress (the node's solid fraction times its grains' mean p_i), instead of
+    /// lithostatic: a diagnostic of the ODE's boundary condition on dumps with a `pressure`
+    /// column, not a predictor (it needs the DEM's forces, which the method avoids).
+    DemBoundary,
+    /// Each flowing run's starting value p(X_b) such that the flowing material's vertical
+    /// stress (5.1) there carries the overburden, p (1 − k D̂_yy) = ρg(Y_s − Y), instead of
+    /// p = ρg(Y_s − Y), with which σ_yy jumps at the yield boundary.
+    OverburdenBoundary,
 }
 
 impl MethodOption {
@@ -161,6 +170,8 @@ impl MethodOption {
             MethodOption::WallFriction => "wall-friction",
             MethodOption::LsqPressure => "lsq-pressure",
             MethodOption::RoughFace => "rough-face",
+            MethodOption::DemBoundary => "dem-boundary",
+            MethodOption::OverburdenBoundary => "overburden-boundary",
         }
     }
 }

@@ -285,6 +285,7 @@ fn front_and_back_of_the_blade_add_up_to_the_plough_force() {
         assert!(!stdout.contains(&format!("skipped: {read}")), "{stdout}");
     }
     force_over_time(&tmp.path().join("espm"), rows.len());
+    dem_pressure_is_written(&tmp.path().join("espm/fields.h5"));
     let text = std::fs::read_to_string(tmp.path().join("espm/forces.json")).unwrap();
     let forces: serde_json::Value = serde_json::from_str(&text).unwrap();
     let dem = &forces["dem"];
@@ -309,6 +310,32 @@ fn front_and_back_of_the_blade_add_up_to_the_plough_force() {
         }
     }
     assert!(!text.contains("contact lists give"), "{text}");
+}
+
+/// The built-in DEM's dumps carry the grains' pressure (5.7): `fields.h5` holds it as
+/// `dem_pressure`, finite on its mask `dem` and NaN off it, and compressive at most nodes (a
+/// contact's normal force includes its dashpot, so a grain leaving its neighbours can read
+/// below 0).
+fn dem_pressure_is_written(h5: &Path) {
+    let set = espm::output::h5::read_h5(h5).unwrap();
+    let p = &set.field("dem_pressure").unwrap().values;
+    let dem = &set.mask("dem").unwrap().valid;
+    let on: Vec<f64> = p
+        .iter()
+        .zip(dem)
+        .filter(|(_, d)| **d)
+        .map(|(v, _)| *v)
+        .collect();
+    assert!(on.len() > 10, "{} nodes with a DEM pressure", on.len());
+    for (v, &d) in p.iter().zip(dem) {
+        assert_eq!(v.is_finite(), d, "{v} on mask {d}");
+    }
+    let compressive = on.iter().filter(|&&v| v > 0.0).count();
+    assert!(
+        2 * compressive > on.len(),
+        "{compressive} of {} nodes",
+        on.len()
+    );
 }
 
 /// `forces_timeseries.csv` of a built-in DEM run: per frame the DEM force (total, front,

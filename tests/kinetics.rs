@@ -7,7 +7,7 @@ use espm::kinematics::Kinematics;
 use espm::kinetics::rheology::k_of_phi;
 use espm::kinetics::surface::SolidFraction;
 use espm::kinetics::{
-    DemForce, Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve,
+    DemForce, DemPressure, Face, KineticsError, KineticsInput, KineticsResult, SurfaceInput, solve,
 };
 use espm::pipeline::{ForcesReport, Provenance};
 use espm::scene::{Method, MethodOption, Scene};
@@ -61,6 +61,7 @@ fn run_flat(kin: &Kinematics, s: &Scene, height: f64) -> Result<KineticsResult, 
         scene: s,
         blade_top: Some(height),
         density_override: None,
+        dem_pressure: None,
     })
 }
 
@@ -225,6 +226,7 @@ fn hydrostatic_bed_with_measured_surface_and_density() {
         scene: &s,
         blade_top: Some(12.0),
         density_override: None,
+        dem_pressure: None,
     })
     .unwrap();
     assert!((res.surface.phi_b.unwrap() - 0.82).abs() < 1e-12);
@@ -253,6 +255,7 @@ fn density_override_wins_and_a_flat_field_without_density_is_refused() {
         scene: &scene(alpha, 25.0, 0.05, Some(2.0)),
         blade_top: Some(6.0),
         density_override: Some(1.5),
+        dem_pressure: None,
     })
     .unwrap();
     assert_eq!((res.rho, res.rho_source), (1.5, "--density"));
@@ -904,6 +907,7 @@ fn surcharge_rows_are_lithostatic_and_grains_above_the_blade_are_reported() {
             scene: &s,
             blade_top,
             density_override: None,
+            dem_pressure: None,
         })
         .unwrap()
     };
@@ -1070,4 +1074,105 @@ fn forces_json_has_the_design_keys_and_refuses_non_finite_numbers() {
 fn report(res: &KineticsResult, scene: &Scene, dem: Option<DemForce>) -> ForcesReport {
     let provenance = Provenance::new(std::path::Path::new("in.csv"), None, 0);
     ForcesReport::of_window(res, scene, dem, provenance)
+}
+
+/// The last node (X_b) of each row's integrated run of two nodes or more, and whether a run of
+/// one node exists.
+fn run_ends(res: &KineticsResult) -> (Vec<usize>, bool) {
+    let g = res.grid;
+    let mut ends = Vec::new();
+    let mut single = false;
+    for iy in 0..g.ny {
+        let nodes: Vec<usize> = (0..g.nx)
+            .map(|ix| g.index(ix, iy))
+            .filter(|&k| res.integrated[k])
+            .collect();
+        match nodes.len() {
+            0 => {}
+            1 => single = true,
+            _ => ends.push(*nodes.last().unwrap()),
+        }
+    }
+    (ends, single)
+}
+
+/// `overburden-boundary` starts each run where the flowing σ_yy (5.1) carries the overburden,
+/// p (1 − k D̂_yy) = ρg(H − Y); `paper` starts it lithostatic.
+#[test]
+fn the_overburden_boundary_carries_the_column_above_x_b() {
+    let case = Case::new();
+    let kin = case.kinematics();
+    let paper = case.run(&kin).unwrap();
+    let mut s = scene(case.alpha, case.phi, case.beta, Some(1.0));
+    s.espm.options = vec![MethodOption::OverburdenBoundary];
+    let res = run_flat(&kin, &s, 10.0).unwrap();
+    let (ends, _) = run_ends(&res);
+    assert!(ends.len() >= 5, "{} runs of two nodes or more", ends.len());
+    let g = res.grid;
+    let mut moved = 0;
+    for &k in &ends {
+        let (_, iy) = g.coords(k);
+        let litho = 10.0 - g.y(iy);
+        let dyy = kin.dyy[k] / kin.dnorm[k];
+        let near = |a: f64| (a - litho).abs() <= 1e-12 * litho.max(1.0);
+        assert!(
+            near(paper.pressure[k]),
+            "paper: p(X_b) = {}",
+            paper.pressure[k]
+        );
+        assert!(
+            near(res.pressure[k] * (1.0 - res.k * dyy)),
+            "Y = {}",
+            g.y(iy)
+        );
+        moved += usize::from((res.pressure[k] - litho).abs() > 0.01 * litho);
+    }
+    assert!(moved >= 5, "{moved} runs start off lithostatic");
+    assert!(res.force.per_width.f_n != paper.force.per_width.f_n);
+}
+
+/// `dem-boundary` starts each run of two nodes or more at the DEM's continuum pressure, the
+/// solid fraction times the grains' mean p_i (5.7); a run of one node (the face's) keeps
+/// lithostatic; without the DEM's pressure the option is refused.
+#[test]
+fn the_dem_boundary_takes_the_dem_pressure_at_x_b() {
+    let case = Case::new();
+    let kin = case.kinematics();
+    let mut s = scene(case.alpha, case.phi, case.beta, Some(1.0));
+    s.espm.options = vec![MethodOption::DemBoundary];
+    let n = kin.grid.len();
+    let (grain_mean, solid_fraction) = (vec![30.0; n], vec![0.8; n]);
+    let input = |dem_pressure| KineticsInput {
+        kin: &kin,
+        surface: SurfaceInput::Flat { height: 10.0 },
+        scene: &s,
+        blade_top: Some(10.0),
+        density_override: None,
+        dem_pressure,
+    };
+    let res = solve(&input(Some(DemPressure {
+        grain_mean: &grain_mean,
+        solid_fraction: &solid_fraction,
+    })))
+    .unwrap();
+    assert_eq!(res.dem_pressure.as_deref(), Some(&vec![24.0; n][..]));
+    let (ends, _) = run_ends(&res);
+    assert!(ends.len() >= 5);
+    for &k in &ends {
+        assert_eq!(res.pressure[k], 24.0, "p(X_b) at node {k}");
+    }
+    let g = res.grid;
+    for iy in 0..g.ny {
+        let nodes: Vec<usize> = (0..g.nx)
+            .map(|ix| g.index(ix, iy))
+            .filter(|&k| res.integrated[k])
+            .collect();
+        if let [k] = nodes[..] {
+            assert!(rel(res.pressure[k], 10.0 - g.y(iy)) < 1e-12, "one-node run");
+        }
+    }
+    assert!(matches!(
+        solve(&input(None)),
+        Err(KineticsError::NoDemPressure)
+    ));
 }

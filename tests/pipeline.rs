@@ -156,6 +156,28 @@ fn a_file_named_for_one_timestep_but_holding_two_is_read_in_full() {
     assert_eq!(velocity_csv_of(dumps.path()), separate);
 }
 
+/// `dem-boundary` needs the grains' pressure (5.7); the LIGGGHTS fixture's dumps have none.
+#[test]
+fn the_dem_boundary_without_a_pressure_column_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let fixture = util::repo("fixtures/liggghts/plough_small");
+    let o = util::espm_post(&[
+        fixture.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--option",
+        "dem-boundary",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        util::text(&o).contains("no `pressure` column"),
+        "{}",
+        util::text(&o)
+    );
+    assert!(!out.exists(), "nothing is written");
+}
+
 #[test]
 fn bad_input_names_the_place_and_writes_nothing() {
     let out = tempfile::tempdir().unwrap();

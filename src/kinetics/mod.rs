@@ -83,6 +83,11 @@ pub enum KineticsError {
         component: &'static str,
         error: crate::smooth::SplineError,
     },
+    #[error(
+        "the option dem-boundary takes p at the yield boundary from the DEM's per-grain \
+         pressure (5.7), but the dumps carry no `pressure` column"
+    )]
+    NoDemPressure,
     #[error("forces.json: {0}")]
     Json(String),
     #[error("forces.json: `{what}` is not a finite number")]
@@ -176,6 +181,32 @@ pub struct KineticsInput<'a> {
     pub blade_top: Option<f64>,
     /// `--density`: ρ, over the scene's `espm.density` and the measured one.
     pub density_override: Option<f64>,
+    /// The DEM's own pressure (5.7), when the dumps carry it.
+    pub dem_pressure: Option<DemPressure<'a>>,
+}
+
+/// The DEM's per-grain pressure (5.7) binned on the kinematics grid.
+#[derive(Debug, Clone, Copy)]
+pub struct DemPressure<'a> {
+    /// Per node, the mean p_i = Σ_j f^n_ij / S_i of its grains (S_i = 2πr_i, the disc's
+    /// perimeter); NaN where no sample carried one.
+    pub grain_mean: &'a [f64],
+    /// Per node, the solid fraction.
+    pub solid_fraction: &'a [f64],
+}
+
+impl DemPressure<'_> {
+    /// As a continuum stress, comparable with p: the solid fraction times the grains' mean
+    /// p_i. With S_i = 2πr_i, (5.7) is a disc's own mean stress Σ r_i f^n / (2 π r_i²) (the
+    /// Love–Weber average over the disc), and a cell's stress is the grains' stresses weighted
+    /// by the area they fill. NaN where either is missing.
+    pub fn continuum(&self) -> Vec<f64> {
+        self.grain_mean
+            .iter()
+            .zip(self.solid_fraction)
+            .map(|(p, f)| if f.is_finite() { p * f } else { f64::NAN })
+            .collect()
+    }
 }
 
 /// The kinetics of one window: force, fields on the kinematics grid, and warnings.
@@ -205,6 +236,9 @@ pub struct KineticsResult {
     pub dnorm_c: f64,
     /// Nodes with p > 0 where σ has a tensile principal value.
     pub tensile_nodes: usize,
+    /// The DEM's pressure as a continuum stress ([`DemPressure::continuum`]), when the dumps
+    /// carry it.
+    pub dem_pressure: Option<Vec<f64>>,
     pub warnings: Vec<String>,
 }
 
@@ -273,6 +307,8 @@ pub fn solve_with(
         }
     };
     let (rho, rho_source) = density(input, &surface)?;
+    let dem_pressure = input.dem_pressure.map(|d| d.continuum());
+    let boundary = boundary_rule(scene, dem_pressure.as_deref())?;
     let y_top = integration_top(input, &surface, &face, &mut warnings);
     let region = yield_region::find(kin, &face, &surface, scene.espm.beta, &region_rule(input));
     warnings.extend(region_warnings(kin, &face, &region, y_top));
@@ -289,6 +325,7 @@ pub fn solve_with(
             .then(|| crate::smooth::grid::Smoother::of_scene(scene))
             .flatten(),
         least_squares: scene.espm.uses(MethodOption::LsqPressure),
+        boundary,
     };
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);
@@ -341,7 +378,25 @@ pub fn solve_with(
         dnorm_max: region.dnorm_max,
         dnorm_c: region.dnorm_c,
         tensile_nodes,
+        dem_pressure,
         warnings,
+    })
+}
+
+/// The runs' starting value p(X_b) for the scene's options (docs/METHOD.md §4.10).
+fn boundary_rule<'a>(
+    scene: &Scene,
+    dem_pressure: Option<&'a [f64]>,
+) -> Result<pressure::Boundary<'a>, KineticsError> {
+    if scene.espm.uses(MethodOption::DemBoundary) {
+        return dem_pressure
+            .map(pressure::Boundary::Dem)
+            .ok_or(KineticsError::NoDemPressure);
+    }
+    Ok(if scene.espm.uses(MethodOption::OverburdenBoundary) {
+        pressure::Boundary::Overburden
+    } else {
+        pressure::Boundary::Lithostatic
     })
 }
 

@@ -80,7 +80,28 @@ pub struct PressureSetup<'a> {
     /// Option `lsq-pressure` (docs/METHOD.md §4.10): p from the least-squares balances
     /// ([`super::least_squares`]) instead of the ODE.
     pub least_squares: bool,
+    /// Each run's starting value p(X_b).
+    pub boundary: Boundary<'a>,
 }
+
+/// The starting value p(X_b) of each flowing run of two nodes or more (docs/METHOD.md §4.8,
+/// §4.10). A run of one node is the face's own node, which keeps lithostatic p.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Boundary<'a> {
+    /// Lithostatic, ρg(Y_s − Y) (paper §5.2.1: the rigid region's p).
+    Lithostatic,
+    /// Option `overburden-boundary`: the flowing material's vertical stress (5.1) at X_b
+    /// carries the overburden, p (1 − k D̂_yy) = ρg(Y_s − Y). In a passive wedge
+    /// (D̂_yy = 1/√2) that is 1/(1 − k/√2) times lithostatic, 1.93 at φ = 21.5°.
+    Overburden,
+    /// Option `dem-boundary`: this field, the DEM's pressure (5.7) as a continuum stress, where
+    /// it is finite and positive (a diagnostic: it takes the DEM's forces).
+    Dem(&'a [f64]),
+}
+
+/// 1 − k D̂_yy below this leaves a node of `overburden-boundary` lithostatic: the vertical
+/// stress would then need p beyond ten times lithostatic (k near √2, φ near 42°).
+const OVERBURDEN_FLOOR: f64 = 0.1;
 
 /// One step of the per-cell exact scheme for p' + b p = c with constant b, c, from X_{i+1}
 /// to X_i = X_{i+1} − h: p_i = p_{i+1} e^{bh} − c h (e^{bh} − 1)/(bh).
@@ -179,6 +200,9 @@ pub fn solve(
     let g = &kin.grid;
     let mut p = lithostatic(kin, setup);
     let runs = integrated_runs(kin, setup);
+    let mut warnings: Vec<String> = set_boundary(kin, setup, &runs, &mut p)
+        .into_iter()
+        .collect();
     let mut integrated = vec![false; g.len()];
     for r in &runs {
         for ix in r.first..=r.last {
@@ -186,7 +210,7 @@ pub fn solve(
         }
     }
     let mut ode_a = vec![f64::NAN; g.len()];
-    let (step_error, mut warnings) = if setup.least_squares {
+    let (step_error, solve_warnings) = if setup.least_squares {
         let (dhat, _) = unit_direction(kin, setup.face);
         least_squares_solve(kin, setup, &dhat, &runs, &mut p)?
     } else {
@@ -203,6 +227,7 @@ pub fn solve(
             diagnostics_warnings(&diag),
         )
     };
+    warnings.extend(solve_warnings);
     let solver = if setup.least_squares {
         "the least-squares pressure"
     } else {
@@ -218,6 +243,47 @@ pub fn solve(
         },
         warnings,
     ))
+}
+
+/// Sets the last node (X_b) of each run of two nodes or more by `setup.boundary`; returns a
+/// warning naming the rows where the rule gives no value (they keep lithostatic). A run of one
+/// node is the face's own node, a cell the blade fills in part (the DEM's continuum pressure
+/// there reads low with its solid fraction); it keeps lithostatic.
+fn set_boundary(
+    kin: &Kinematics,
+    setup: &PressureSetup,
+    runs: &[RowRun],
+    p: &mut [f64],
+) -> Option<String> {
+    let g = &kin.grid;
+    let value = |k: usize, lithostatic: f64| -> Option<f64> {
+        match setup.boundary {
+            Boundary::Lithostatic => Some(lithostatic),
+            Boundary::Dem(field) => Some(field[k]).filter(|b| b.is_finite() && *b > 0.0),
+            Boundary::Overburden => {
+                let carry = 1.0 - setup.k * kin.dyy[k] / kin.dnorm[k];
+                (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
+            }
+        }
+    };
+    let mut kept = Vec::new();
+    for r in runs.iter().filter(|r| r.last > r.first) {
+        let k = g.index(r.last, r.iy);
+        match value(k, p[k]) {
+            Some(b) => p[k] = b,
+            None => kept.push(g.y(r.iy).to_string()),
+        }
+    }
+    (!kept.is_empty()).then(|| {
+        let rule = match setup.boundary {
+            Boundary::Dem(_) => "dem-boundary: the DEM's pressure is missing",
+            _ => "overburden-boundary: 1 - k D̂_yy < 0.1 (φ near 42°?)",
+        };
+        format!(
+            "{rule} at X_b of the rows Y = {}; they start lithostatic",
+            kept.join(", ")
+        )
+    })
 }
 
 /// The flowing runs of the rows 0 ≤ Y ≤ H_bed: where p is solved for.

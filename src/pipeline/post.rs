@@ -11,7 +11,7 @@ use crate::kinematics::fields::{VelocityField, kinematics};
 use crate::kinetics::Face;
 use crate::kinetics::force::DemForce;
 use crate::kinetics::surface::SolidFraction;
-use crate::kinetics::{KineticsInput, KineticsResult, SurfaceInput, solve};
+use crate::kinetics::{DemPressure, KineticsInput, KineticsResult, SurfaceInput, solve};
 use crate::output::vtp::Polyline;
 use crate::output::{FieldSet, Quantity};
 use crate::scene::{MethodOption, Scene};
@@ -149,6 +149,10 @@ pub fn solve_windows(
                 scene,
                 blade_top: Some(blade_top),
                 density_override: density,
+                dem_pressure: w.dem_pressure.as_deref().map(|grain_mean| DemPressure {
+                    grain_mean,
+                    solid_fraction: &w.solid_fraction,
+                }),
             })
             .map_err(anyhow::Error::from)
         })
@@ -200,6 +204,10 @@ pub fn field_set(kin: &Kinematics, k: &KineticsResult, scene: &Scene) -> FieldSe
             k.integrated.clone(),
         );
     let set = stress(set, "pressure", &k.pressure);
+    let set = match &k.dem_pressure {
+        Some(p) => with_dem_pressure(set, kin, p),
+        None => set,
+    };
     let set = stress(set, "sxx", &k.stress.sxx);
     let set = stress(set, "sxy", &k.stress.sxy);
     stress(set, "syy", &k.stress.syy)
@@ -214,6 +222,23 @@ pub fn field_set(kin: &Kinematics, k: &KineticsResult, scene: &Scene) -> FieldSe
         .with_attr("rho", k.rho)
         .with_attr("k", k.k)
         .with_attr("rheology", k.rheology)
+}
+
+/// The DEM's own pressure (5.7) as a continuum stress ([`crate::kinetics::DemPressure`]),
+/// `dem_pressure`, on the mask `dem`: the valid nodes whose grains carried a pressure.
+fn with_dem_pressure(set: FieldSet, kin: &Kinematics, p: &[f64]) -> FieldSet {
+    let dem = kin
+        .valid
+        .iter()
+        .zip(p)
+        .map(|(&v, p)| v && p.is_finite())
+        .collect();
+    set.with_mask(
+        "dem",
+        "valid nodes whose grains carried the DEM's pressure (5.7): where dem_pressure is given",
+        dem,
+    )
+    .with_field("dem_pressure", Quantity::Stress, p.to_vec(), "dem")
 }
 
 /// `part` of the plough's face in `geometry.vtp`.
