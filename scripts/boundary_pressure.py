@@ -14,6 +14,8 @@ markdown row per run:
   0 <= Y <= 8 with a run of three nodes or more), and the median X_b;
 - how far ahead that ratio stays above 1.2 (median over the same rows: the first X beyond
   X_b where dem_pressure / p falls below 1.2, p lithostatic there);
+- p inside the runs (the face's node and X_b left out) against the DEM's continuum pressure:
+  the median of |p / p_DEM - 1| with the lithostatic X_b and with `dem-boundary`;
 - ESPM's F_N over the DEM's front above the tip (`dem.front_above_tip`) for the three, and
   F_x, F_y, delta against it with each option (signed: -10% is 10% short).
 Needs h5py (Debian: python3-h5py), hence /usr/bin/python3.
@@ -70,6 +72,22 @@ def boundary_ratios(out):
     return rows
 
 
+def inside_error(out):
+    """Median |p / dem_pressure - 1| over the integrated runs' nodes of the rows 0 <= Y <= 8,
+    the face's own node and X_b left out (the one partly blade, the other set by the rule)."""
+    with h5py.File(os.path.join(out, "fields.h5")) as f:
+        y = f["Y"][:]
+        p, dem = f["pressure"][:], f["dem_pressure"][:]
+        run = f["masks/integrated"][:].astype(bool)
+    err = []
+    for iy in np.where((y >= 0) & (y <= 8))[0]:
+        nodes = np.where(run[iy])[0]
+        for i in nodes[1:-1]:
+            if np.isfinite(dem[iy, i]) and dem[iy, i] > 0:
+                err.append(abs(p[iy, i] / dem[iy, i] - 1.0))
+    return statistics.median(err)
+
+
 def delta(fn, ft):
     return math.degrees(math.atan2(ft, -fn))
 
@@ -80,8 +98,9 @@ def main():
     print("| run | X_b (median) | DEM p / lithostatic at X_b: median (range) | above 1.2 "
           "up to X (median) | F_N / DEM's above the tip: lithostatic X_b | "
           "`overburden-boundary` | `dem-boundary` | F_x, F_y, δ against the DEM above the "
-          "tip: `overburden-boundary` | `dem-boundary` |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "tip: `overburden-boundary` | `dem-boundary` | p inside the runs against the DEM's, "
+          "median of abs(p/p_DEM - 1): lithostatic X_b | `dem-boundary` |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for run in runs:
         with open(os.path.join(run, "scene.toml"), "rb") as f:
             scene = tomllib.load(f)
@@ -107,7 +126,8 @@ def main():
         print(f"| {name} | {statistics.median(r[0] for r in rows):.1f} "
               f"| {statistics.median(ratio):.2f} ({min(ratio):.2f}–{max(ratio):.2f}) "
               f"| {np.nanmedian([r[2] for r in rows]):.1f} "
-              f"| {fn(base)} | {fn(ob)} | {fn(db)} | {against(ob)} | {against(db)} |")
+              f"| {fn(base)} | {fn(ob)} | {fn(db)} | {against(ob)} | {against(db)} "
+              f"| {inside_error(out['']):.2f} | {inside_error(out['-db']):.2f} |")
 
 
 if __name__ == "__main__":

@@ -68,6 +68,12 @@ pub enum Method {
     #[serde(rename = "rough-face")]
     #[value(name = "rough-face")]
     RoughFace,
+    /// `coulomb-face` with each pressure run starting where the flowing grains' vertical
+    /// stress carries the overburden, a passive (Rankine) state at X_b rather than an
+    /// isotropic one (docs/METHOD.md §4.10): [`Method::COULOMB_OVERBURDEN`].
+    #[serde(rename = "coulomb-overburden")]
+    #[value(name = "coulomb-overburden")]
+    CoulombOverburden,
 }
 
 impl Method {
@@ -91,6 +97,14 @@ impl Method {
     pub const ROUGH_FACE: &'static [MethodOption] =
         &[MethodOption::NoSlipFace, MethodOption::RoughFace];
 
+    /// The options of the preset `coulomb-overburden`: `coulomb-face`'s, and p(X_b) from the
+    /// overburden, p (1 − k D̂_yy) = ρg(Y_s − Y).
+    pub const COULOMB_OVERBURDEN: &'static [MethodOption] = &[
+        MethodOption::NoSlipFace,
+        MethodOption::WallFriction,
+        MethodOption::OverburdenBoundary,
+    ];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
@@ -99,6 +113,7 @@ impl Method {
             Method::Robust => "robust",
             Method::CoulombFace => "coulomb-face",
             Method::RoughFace => "rough-face",
+            Method::CoulombOverburden => "coulomb-overburden",
         }
     }
 
@@ -110,6 +125,7 @@ impl Method {
             Method::Robust => Method::ROBUST,
             Method::CoulombFace => Method::COULOMB_FACE,
             Method::RoughFace => Method::ROUGH_FACE,
+            Method::CoulombOverburden => Method::COULOMB_OVERBURDEN,
         }
     }
 }
