@@ -57,9 +57,7 @@ pub enum Method {
     /// [`Method::ROBUST`].
     Robust,
     /// `no-slip-face` with the face's shear from Coulomb friction on the plough
-    /// (docs/METHOD.md §4.10): [`Method::COULOMB_FACE`]. The default: on the validation table
-    /// (docs/validation/) it is closer to the DEM than `paper` and more robust on every run.
-    #[default]
+    /// (docs/METHOD.md §4.10): [`Method::COULOMB_FACE`]. The default until 2026-12-18.
     #[serde(rename = "coulomb-face")]
     #[value(name = "coulomb-face")]
     CoulombFace,
@@ -70,7 +68,10 @@ pub enum Method {
     RoughFace,
     /// `coulomb-face` with each pressure run starting where the flowing grains' vertical
     /// stress carries the overburden, a passive (Rankine) state at X_b rather than an
-    /// isotropic one (docs/METHOD.md §4.10): [`Method::COULOMB_OVERBURDEN`].
+    /// isotropic one (docs/METHOD.md §4.10): [`Method::COULOMB_OVERBURDEN`]. The default: on
+    /// the validation table (docs/validation/) it is the closest to the DEM and the most robust
+    /// of the presets, and beats `paper` on both on every run.
+    #[default]
     #[serde(rename = "coulomb-overburden")]
     #[value(name = "coulomb-overburden")]
     CoulombOverburden,

@@ -39,8 +39,8 @@ pub struct Args {
     pub density: Option<f64>,
     /// The method: `paper` is the paper's steps as docs/METHOD.md §4 fixes them; the presets
     /// add named options (docs/METHOD.md §4.10) [default: the scene's espm.method,
-    /// coulomb-face if unset: the closest to the DEM and the most robust on the validation
-    /// table].
+    /// coulomb-overburden if unset: the closest to the DEM and the most robust on the
+    /// validation table].
     #[arg(long, value_enum)]
     pub method: Option<crate::scene::Method>,
     /// A named option of the method, added to its preset's and the scene's espm.options
