@@ -7,9 +7,10 @@
 //! 2. The run writes its files into it: [`OutputSet::write`] for bytes, [`OutputSet::path`]
 //!    for a writer that takes a path (e.g. [`crate::output::h5::write_h5`]), then
 //!    [`OutputSet::seal`] of that path once the writer is done.
-//! 3. A file written from bytes is hashed (SHA-256) as it is written; a sealed file is read
-//!    back and hashed. Either is then synced (`fsync`) by a thread of its own, so the disk's
-//!    work overlaps the rest of the run instead of waiting for the commit.
+//! 3. Each file is synced (`fsync`) by a thread of its own as soon as it is complete, so the
+//!    disk's work overlaps the rest of the run instead of waiting for the commit, and is
+//!    hashed (SHA-256) while that sync runs: a file written from bytes from those bytes, a
+//!    sealed file read back.
 //! 4. [`OutputSet::commit`] hashes and syncs any file of the stage that nobody sealed (e.g.
 //!    plots written into [`OutputSet::dir`]), writes and syncs `manifest.json` (every file's
 //!    name, size and SHA-256) and syncs every directory of the stage while the sealed files'
@@ -285,8 +286,9 @@ impl OutputSet {
     }
 
     /// [`write`](Self::write) of the concatenated `parts`. The file is created exclusively,
-    /// never through a link; the stage is private, so it needs no temporary name. It is
-    /// hashed as it is written and synced in the background (see [`seal`](Self::seal)).
+    /// never through a link; the stage is private, so it needs no temporary name. Once
+    /// written it is synced in the background (see [`seal`](Self::seal)) and hashed from
+    /// `parts` meanwhile, so that the hash overlaps the disk's work instead of delaying it.
     pub fn write_parts(&self, rel: impl AsRef<Path>, parts: &[&[u8]]) -> Result<PathBuf, FsError> {
         let rel = rel.as_ref();
         let path = self.path(rel)?;
@@ -296,20 +298,17 @@ impl OutputSet {
             .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
             .open(&path)
             .map_err(io_err(&path, "creating"))?;
-        let mut hasher = Sha256::new();
-        let mut size = 0u64;
-        // In pieces that stay in the cache between the hash and the copy into the kernel.
-        for piece in parts.iter().flat_map(|p| p.chunks(1 << 17)) {
-            hasher.update(piece);
-            file.write_all(piece).map_err(io_err(&path, "writing"))?;
-            size += piece.len() as u64;
+        for part in parts {
+            file.write_all(part).map_err(io_err(&path, "writing"))?;
         }
+        let thread = spawn_sync(file, &path)?;
+        let mut hasher = Sha256::new();
+        parts.iter().for_each(|p| hasher.update(p));
         let entry = ManifestEntry {
             name: rel_name(rel),
-            size,
+            size: parts.iter().map(|p| p.len() as u64).sum(),
             sha256: hex(&hasher.finalize()),
         };
-        let thread = spawn_sync(file, &path)?;
         self.record(entry, thread);
         Ok(path)
     }
