@@ -249,13 +249,17 @@ fn attach_sides(
     if ss.lab_frame {
         return Ok((Vec::new(), None));
     }
+    let lists = crate::dump::contacts::read_dir(dir)?;
+    if lists.is_empty() {
+        // No sides to find: the first frame, read again only for the plough's ids, is not.
+        return Ok((Vec::new(), None));
+    }
     let mut first = crate::dump::Frame::default();
     series.read(0, &mut first)?;
     let ids: HashSet<u64> = (0..first.len())
         .filter(|&k| first.kind[k] == ss.plough_type)
         .map(|k| first.id[k])
         .collect();
-    let lists = crate::dump::contacts::read_dir(dir)?;
     let tips = plough.iter().map(|p| (p.timestep, p.tip[1])).collect();
     let sides = sides_by_step(&lists, &ids, ss.plane, face.normal(), &tips);
     let files = lists.into_iter().map(|(path, _)| path).collect();
