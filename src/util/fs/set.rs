@@ -148,6 +148,32 @@ fn spawn_sync(file: File, path: &Path) -> Result<Option<SyncThread>, FsError> {
     }
 }
 
+/// Bytes [`OutputSet::write_parts`] writes at a time, each then handed to the disk at once
+/// ([`start_writeback`]).
+const WRITEBACK_STEP: usize = 1 << 20;
+
+/// Starts writing `len` bytes of `file` from `offset` to the disk without waiting for them
+/// (`sync_file_range(SYNC_FILE_RANGE_WRITE)`), so that the disk works while the rest of the
+/// file is written and the `fsync` after finds less to do. Only a hint: that `fsync` reports
+/// any error.
+fn start_writeback(file: &File, offset: usize, len: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: a call on an open descriptor; it reads or writes no memory of ours.
+        unsafe {
+            libc::sync_file_range(
+                file.as_raw_fd(),
+                offset as libc::off64_t,
+                len as libc::off64_t,
+                libc::SYNC_FILE_RANGE_WRITE,
+            );
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, offset, len);
+}
+
 /// Waits for the syncing threads; the first error of any.
 fn join_syncs(
     threads: impl IntoIterator<Item = JoinHandle<Result<(), FsError>>>,
@@ -298,8 +324,11 @@ impl OutputSet {
             .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
             .open(&path)
             .map_err(io_err(&path, "creating"))?;
-        for part in parts {
-            file.write_all(part).map_err(io_err(&path, "writing"))?;
+        let mut size = 0;
+        for piece in parts.iter().flat_map(|p| p.chunks(WRITEBACK_STEP)) {
+            file.write_all(piece).map_err(io_err(&path, "writing"))?;
+            start_writeback(&file, size, piece.len());
+            size += piece.len();
         }
         let thread = spawn_sync(file, &path)?;
         let mut hasher = Sha256::new();
