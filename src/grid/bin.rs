@@ -65,8 +65,6 @@ pub struct BinSettings {
     /// Cell side h.
     pub h: f64,
     pub windows: Windows,
-    /// Out-of-plane depth dividing the solid fraction (1 in 2D, the box depth in 3D).
-    pub depth: f64,
 }
 
 /// The sums of one cell, 32 bytes aligned to 32 so that binning a sample touches one cache
@@ -434,9 +432,10 @@ impl Binner {
         Ok(self)
     }
 
-    /// The binned field on the smallest grid holding every occupied cell of every window; an
+    /// The binned field on the smallest grid holding every occupied cell of every window, its
+    /// solid fraction divided by the out-of-plane `depth` (1 in 2D, the box's depth in 3D); an
     /// error when it would pass [`MAX_NODES`] over all windows.
-    pub fn finish(self) -> Result<BinnedField, GridTooLarge> {
+    pub fn finish(self, depth: f64) -> Result<BinnedField, GridTooLarge> {
         let h = self.settings.h;
         let bounds = self
             .blocks
@@ -459,16 +458,16 @@ impl Binner {
             .blocks
             .iter()
             .enumerate()
-            .map(|(w, b)| self.window(&grid, w, b))
+            .map(|(w, b)| self.window(&grid, w, b, depth))
             .collect();
         Ok(BinnedField { grid, windows })
     }
 
-    fn window(&self, grid: &Grid, w: usize, b: &Block) -> Window {
+    fn window(&self, grid: &Grid, w: usize, b: &Block, depth: f64) -> Window {
         let s = &self.settings;
         let t_start = s.windows.t_first + w as f64 * s.windows.length;
         let pairs = b.pairs.max(1) as f64;
-        let area = s.h * s.h * s.depth;
+        let area = s.h * s.h * depth;
         let n = grid.len();
         let (mut vx, mut vy) = (vec![f64::NAN; n], vec![f64::NAN; n]);
         let (mut count, mut sf) = (vec![0; n], vec![0.0; n]);
@@ -527,7 +526,6 @@ mod tests {
         let settings = BinSettings {
             h: 1.0,
             windows: Windows::steady(0.0, 1.0),
-            depth: 1.0,
         };
         let mut a = Binner::new(settings.clone());
         let mut b = Binner::new(settings);
@@ -543,7 +541,7 @@ mod tests {
             &[sample(0.4, 0.4, 6.0, 2.0), sample(40.0, 0.0, 1.0, 1.0)],
         )
         .unwrap();
-        let f = a.merge(b).unwrap().finish().unwrap();
+        let f = a.merge(b).unwrap().finish(1.0).unwrap();
         assert_eq!((f.grid.i0, f.grid.nx, f.grid.j0, f.grid.ny), (0, 41, 0, 1));
         let w = &f.windows[0];
         assert_eq!(w.count[0], 3);
@@ -560,7 +558,6 @@ mod tests {
         let settings = BinSettings {
             h: 1.0,
             windows: Windows::steady(0.0, 1.0),
-            depth: 1.0,
         };
         let with_p = |x: f64, p: f64| Sample {
             pressure: p,
@@ -578,7 +575,13 @@ mod tests {
         let mut none = Binner::new(settings);
         none.add_pair(3, 0.4, &[sample(0.0, 0.0, 1.0, 0.0)])
             .unwrap();
-        let f = a.merge(b).unwrap().merge(none).unwrap().finish().unwrap();
+        let f = a
+            .merge(b)
+            .unwrap()
+            .merge(none)
+            .unwrap()
+            .finish(1.0)
+            .unwrap();
         assert_eq!((f.grid.i0, f.grid.nx), (-30, 81));
         let w = &f.windows[0];
         let p = w.dem_pressure.as_ref().expect("pressure binned");
@@ -648,7 +651,6 @@ mod tests {
         let settings = |h| BinSettings {
             h,
             windows: Windows::steady(0.0, 1.0),
-            depth: 1.0,
         };
         let mut a = Binner::new(settings(0.5));
         let far = [sample(0.0, 0.0, 1.0, 0.0), sample(1e6, 3.0, 1.0, 0.0)];

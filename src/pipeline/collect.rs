@@ -175,34 +175,8 @@ pub fn collect_with(
     let time = |i: usize| src.timestep(i) as f64 * scene.dt;
     let windows = window_plan(scene, cs, time(0), time(n - 1))?;
     let region = Region::of(cs, scene)?;
-    let first = src.read(0)?;
-    let depth = if ss.three_d {
-        first.sim_box.length(scene.plane.normal_axis())
-    } else {
-        1.0
-    };
-    let settings = BinSettings {
-        h: cs.h,
-        windows,
-        depth,
-    };
-    let grains = (0..first.len())
-        .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
-        .count();
+    let settings = BinSettings { h: cs.h, windows };
     let bar = crate::progress::bar(n as u64, "frames");
-    let first_plough = plough_state(&first, &ss)?;
-    let mut binner = Binner::new(settings.clone());
-    let mut counts = (0u64, 0usize, 0usize);
-    let mut strays = Strays::default();
-    if !pairs_needed {
-        let mut s = frame_samples(&first, &first_plough, &ss)?;
-        let r = region.at(&first.sim_box, first_plough.tip, ss.plane);
-        let e = strays.drop_outside(&mut s.samples, r, 0);
-        counts = tally(counts, &s);
-        binner.add_pair_within(0, first_plough.t, &s.samples, e)?;
-    }
-    bar.inc(1);
-    let first = (first, first_plough);
     let job = Job {
         src,
         ss: &ss,
@@ -213,23 +187,40 @@ pub fn collect_with(
         bar: &bar,
         failed: AtomicBool::new(false),
     };
-    let parts = split(1..n, PARTS_PER_THREAD * rayon::current_num_threads())
+    // Frame 0 is read by the part that starts after it (with a single frame, a part of no
+    // frames), while the other parts read theirs.
+    let mut ranges = split(1..n, PARTS_PER_THREAD * rayon::current_num_threads());
+    if ranges.is_empty() {
+        ranges.push(1..1);
+    }
+    let parts = ranges
         .into_par_iter()
-        .map(|range| job.run(range, &first))
+        .map(|range| job.run(range))
         .collect::<Vec<_>>();
-    let mut plough = vec![first_plough];
+    let mut binner = Binner::new(settings);
+    let (mut plough, mut first) = (Vec::with_capacity(n), None);
+    let mut counts = (0u64, 0usize, 0usize);
+    let mut strays = Strays::default();
     // The first part (in time order) that failed names its error; others may have stopped
     // early because of it (`None`).
     for part in parts {
         let Some(part) = part? else {
             continue;
         };
+        if let Some(f) = part.first {
+            // Frame 0 alone, binned before every pair as it always was.
+            if let Some(alone) = f.alone {
+                binner = binner.merge(alone)?;
+            }
+            first = Some((f.grains, f.depth));
+        }
         binner = binner.merge(part.binner)?;
         plough.extend(part.plough);
         let c = part.counts;
         counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
         strays = strays.then(part.strays);
     }
+    let (grains, depth) = first.expect("the first part reads frame 0");
     bar.finish_and_clear();
     let mut warnings = Vec::new();
     warnings.extend(strays.warning(src, &region, pairs_needed));
@@ -247,7 +238,7 @@ pub fn collect_with(
     }
     warnings.extend(check_tip(&plough, scene, cs.h));
     Ok(Collected {
-        field: binner.finish()?,
+        field: binner.finish(depth)?,
         plough,
         grains,
         frames: n,
@@ -400,46 +391,51 @@ struct Part {
     plough: Vec<PloughState>,
     counts: (u64, usize, usize),
     strays: Strays,
+    /// What the part that starts after frame 0 learnt from it.
+    first: Option<First>,
+}
+
+/// What frame 0 tells the run: its grains (plough and walls excluded), the out-of-plane depth
+/// of its box (1 in 2D) and, for single-frame samples, its own samples binned alone.
+struct First {
+    grains: usize,
+    depth: f64,
+    alone: Option<Binner>,
 }
 
 impl Job<'_> {
     /// [`Job::part`], `None` when another part failed first; a failure stops the others.
-    fn run(
-        &self,
-        range: std::ops::Range<usize>,
-        first: &(Frame, PloughState),
-    ) -> anyhow::Result<Option<Part>> {
-        let part = self.part(range, first);
+    fn run(&self, range: std::ops::Range<usize>) -> anyhow::Result<Option<Part>> {
+        let part = self.part(range);
         if part.is_err() {
             self.failed.store(true, Ordering::Relaxed);
         }
         part
     }
 
-    /// Frames `range` read one after another, each paired with the one before it (frame
-    /// `first` when that is frame 0) while both are still in this core's cache, sampled and
-    /// binned in time order by the part's own binner; `None` when another part failed.
-    /// Parts are merged in order: the field is the same from run to run, even in round-off.
-    fn part(
-        &self,
-        range: std::ops::Range<usize>,
-        first: &(Frame, PloughState),
-    ) -> anyhow::Result<Option<Part>> {
+    /// Frames `range` read one after another, each paired with the one before it (read
+    /// first) while both are still in this core's cache, sampled and binned in time order by
+    /// the part's own binner; `None` when another part failed. The part that starts at frame
+    /// 1 also reads frame 0 for what it tells the run ([`First`]). Parts are merged in order:
+    /// the field is the same from run to run, even in round-off.
+    fn part(&self, range: std::ops::Range<usize>) -> anyhow::Result<Option<Part>> {
         let mut part = Part {
             binner: Binner::new(self.settings.clone()),
-            plough: Vec::with_capacity(range.len()),
+            plough: Vec::with_capacity(range.len() + 1),
             counts: (0, 0, 0),
             strays: Strays::default(),
+            first: None,
         };
-        let mut prev = match range.start {
+        let before = match range.start {
+            1 => Some(self.first(&mut part)?),
             _ if !self.pairs => None,
-            1 => Some(first.clone()),
             i => {
                 let f = self.src.read(i - 1)?;
                 let p = plough_state(&f, self.ss)?;
                 Some((f, p))
             }
         };
+        let mut prev = before.filter(|_| self.pairs);
         let (mut frame, mut out) = (Frame::default(), Samples::default());
         for i in range {
             if self.failed.load(Ordering::Relaxed) {
@@ -473,6 +469,44 @@ impl Job<'_> {
             self.bar.inc(1);
         }
         Ok(Some(part))
+    }
+}
+
+impl Job<'_> {
+    /// Frame 0 and its plough, read into `part` (which starts at frame 1): [`First`], the
+    /// plough's state first in its list, and for single-frame samples frame 0's own samples,
+    /// tallied and binned alone.
+    fn first(&self, part: &mut Part) -> anyhow::Result<(Frame, PloughState)> {
+        let (src, ss) = (self.src, self.ss);
+        let first = src.read(0)?;
+        let depth = if ss.three_d {
+            first.sim_box.length(ss.plane.normal_axis())
+        } else {
+            1.0
+        };
+        let grains = (0..first.len())
+            .filter(|&k| first.kind[k] != ss.plough_type && !ss.wall_types.contains(&first.kind[k]))
+            .count();
+        let plough = plough_state(&first, ss)?;
+        let alone = if self.pairs {
+            None
+        } else {
+            let mut binner = Binner::new(self.settings.clone());
+            let mut s = frame_samples(&first, &plough, ss)?;
+            let r = self.region.at(&first.sim_box, plough.tip, ss.plane);
+            let e = part.strays.drop_outside(&mut s.samples, r, 0);
+            part.counts = tally(part.counts, &s);
+            binner.add_pair_within(0, plough.t, &s.samples, e)?;
+            Some(binner)
+        };
+        part.first = Some(First {
+            grains,
+            depth,
+            alone,
+        });
+        part.plough.push(plough);
+        self.bar.inc(1);
+        Ok((first, plough))
     }
 }
 
