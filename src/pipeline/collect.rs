@@ -197,8 +197,8 @@ pub fn collect_with(
         .into_par_iter()
         .map(|range| job.run(range))
         .collect::<Vec<_>>();
-    let mut binner = Binner::new(settings);
-    let (mut plough, mut first) = (Vec::with_capacity(n), None);
+    let (mut binner, mut first): (Option<Binner>, _) = (None, None);
+    let mut plough = Vec::with_capacity(n);
     let mut counts = (0u64, 0usize, 0usize);
     let mut strays = Strays::default();
     // The first part (in time order) that failed names its error; others may have stopped
@@ -209,18 +209,21 @@ pub fn collect_with(
         };
         if let Some(f) = part.first {
             // Frame 0 alone, binned before every pair as it always was.
-            if let Some(alone) = f.alone {
-                binner = binner.merge(alone)?;
-            }
+            binner = f.alone;
             first = Some((f.grains, f.depth));
         }
-        binner = binner.merge(part.binner)?;
+        // The first binner is the start of the sums, not merged into an empty one: the same
+        // sums (0 + x = x), one pass over the cells fewer.
+        binner = Some(match binner {
+            Some(b) => b.merge(part.binner)?,
+            None => part.binner,
+        });
         plough.extend(part.plough);
         let c = part.counts;
         counts = (counts.0 + c.0, counts.1 + c.1, counts.2 + c.2);
         strays = strays.then(part.strays);
     }
-    let (grains, depth) = first.expect("the first part reads frame 0");
+    let ((grains, depth), binner) = first.zip(binner).expect("the first part reads frame 0");
     bar.finish_and_clear();
     let mut warnings = Vec::new();
     warnings.extend(strays.warning(src, &region, pairs_needed));
