@@ -101,17 +101,25 @@ impl BinnedRun {
                 wanted: ss.wanted(),
                 trust_names: true,
             };
-            let mut series = DumpSeries::open(&input.dir, input.glob.as_deref(), opts)?;
-            let collected = series.pass(|s| collect_with(s, scene, cs, ss.clone()))?;
-            Ok((series, collected))
+            // The plough's contact lists are looked for (every file of the directory opened)
+            // while the dumps are read, not after.
+            let (lists, read) = rayon::join(
+                || contact_lists(&input.dir, &ss),
+                || -> anyhow::Result<_> {
+                    let mut series = DumpSeries::open(&input.dir, input.glob.as_deref(), opts)?;
+                    let collected = series.pass(|s| collect_with(s, scene, cs, ss.clone()))?;
+                    Ok((series, collected))
+                },
+            );
+            let (series, collected) = read?;
+            Ok((series, collected, lists?))
         });
-        let (series, collected) = out?;
+        let (series, collected, lists) = out?;
         let mut warnings = series.warnings().to_vec();
         warnings.extend(collected.warnings.iter().cloned());
         let mut collected = collected;
         let face = Face::new(scene.plough.angle_deg);
-        let (contact_files, gap) =
-            attach_sides(&series, &input.dir, &ss, &face, &mut collected.plough)?;
+        let (contact_files, gap) = attach_sides(&series, lists, &ss, &face, &mut collected.plough)?;
         warnings.extend(gap);
         let dem = collected
             .field
@@ -235,21 +243,29 @@ pub fn dem_force(plough: &[PloughState], w: &Window, face: &Face) -> Option<DemF
     })
 }
 
-/// The sides of the blade of every frame with a contact list in `dir` (none in the lab
-/// frame); the contact lists read, and a warning when front + back departs from the dumps' total by more than
+/// The plough's contact lists in `dir` ([`crate::dump::contacts::read_dir`]); none in the lab
+/// frame, which has no plough.
+fn contact_lists(dir: &Path, ss: &SampleSettings) -> anyhow::Result<ContactLists> {
+    if ss.lab_frame {
+        return Ok(Vec::new());
+    }
+    Ok(crate::dump::contacts::read_dir(dir)?)
+}
+
+/// Contact lists by file, as [`crate::dump::contacts::read_dir`] reads them.
+type ContactLists = Vec<(PathBuf, Vec<crate::dump::contacts::ContactFrame>)>;
+
+/// The sides of the blade of every frame with a contact list in `lists`; the contact lists'
+/// files, and a warning when front + back departs from the dumps' total by more than
 /// round-off: the mean gap in F_x and in F_y as a fraction of the mean |F|, over the frames
 /// that have both.
 fn attach_sides(
     series: &DumpSeries,
-    dir: &Path,
+    lists: ContactLists,
     ss: &SampleSettings,
     face: &Face,
     plough: &mut [PloughState],
 ) -> anyhow::Result<(Vec<PathBuf>, Option<String>)> {
-    if ss.lab_frame {
-        return Ok((Vec::new(), None));
-    }
-    let lists = crate::dump::contacts::read_dir(dir)?;
     if lists.is_empty() {
         // No sides to find: the first frame, read again only for the plough's ids, is not.
         return Ok((Vec::new(), None));
