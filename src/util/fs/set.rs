@@ -10,7 +10,8 @@
 //! 3. Each file is synced (`fsync`) by a thread of its own as soon as it is complete, so the
 //!    disk's work overlaps the rest of the run instead of waiting for the commit, and is
 //!    hashed (SHA-256) while that sync runs: a file written from bytes from those bytes, a
-//!    sealed file read back.
+//!    sealed file read back. A file written from bytes is handed to the disk a MiB at a time
+//!    as it is written (`sync_file_range`), before its `fsync`.
 //! 4. [`OutputSet::commit`] hashes and syncs any file of the stage that nobody sealed (e.g.
 //!    plots written into [`OutputSet::dir`]), writes and syncs `manifest.json` (every file's
 //!    name, size and SHA-256) and syncs every directory of the stage while the sealed files'
