@@ -7,9 +7,11 @@
 //! 2. The run writes its files into it: [`OutputSet::write`] for bytes, [`OutputSet::path`]
 //!    for a writer that takes a path (e.g. [`crate::output::h5::write_h5`]), then
 //!    [`OutputSet::seal`] of that path once the writer is done.
-//! 3. A file written from bytes is hashed (SHA-256) as it is written; a sealed file is read
-//!    back and hashed. Either is then synced (`fsync`) by a thread of its own, so the disk's
-//!    work overlaps the rest of the run instead of waiting for the commit.
+//! 3. Each file is synced (`fsync`) by a thread of its own as soon as it is complete, so the
+//!    disk's work overlaps the rest of the run instead of waiting for the commit, and is
+//!    hashed (SHA-256) while that sync runs: a file written from bytes from those bytes, a
+//!    sealed file read back. A file written from bytes is handed to the disk a MiB at a time
+//!    as it is written (`sync_file_range`), before its `fsync`.
 //! 4. [`OutputSet::commit`] hashes and syncs any file of the stage that nobody sealed (e.g.
 //!    plots written into [`OutputSet::dir`]), writes and syncs `manifest.json` (every file's
 //!    name, size and SHA-256) and syncs every directory of the stage while the sealed files'
@@ -145,6 +147,32 @@ fn spawn_sync(file: File, path: &Path) -> Result<Option<SyncThread>, FsError> {
         // No thread to be had: synced here, through a descriptor of its own.
         Err(_) => sync_file(path).map(|()| None),
     }
+}
+
+/// Bytes [`OutputSet::write_parts`] writes at a time, each then handed to the disk at once
+/// ([`start_writeback`]).
+const WRITEBACK_STEP: usize = 1 << 20;
+
+/// Starts writing `len` bytes of `file` from `offset` to the disk without waiting for them
+/// (`sync_file_range(SYNC_FILE_RANGE_WRITE)`), so that the disk works while the rest of the
+/// file is written and the `fsync` after finds less to do. Only a hint: that `fsync` reports
+/// any error.
+fn start_writeback(file: &File, offset: usize, len: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: a call on an open descriptor; it reads or writes no memory of ours.
+        unsafe {
+            libc::sync_file_range(
+                file.as_raw_fd(),
+                offset as libc::off64_t,
+                len as libc::off64_t,
+                libc::SYNC_FILE_RANGE_WRITE,
+            );
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, offset, len);
 }
 
 /// Waits for the syncing threads; the first error of any.
@@ -285,8 +313,9 @@ impl OutputSet {
     }
 
     /// [`write`](Self::write) of the concatenated `parts`. The file is created exclusively,
-    /// never through a link; the stage is private, so it needs no temporary name. It is
-    /// hashed as it is written and synced in the background (see [`seal`](Self::seal)).
+    /// never through a link; the stage is private, so it needs no temporary name. Once
+    /// written it is synced in the background (see [`seal`](Self::seal)) and hashed from
+    /// `parts` meanwhile, so that the hash overlaps the disk's work instead of delaying it.
     pub fn write_parts(&self, rel: impl AsRef<Path>, parts: &[&[u8]]) -> Result<PathBuf, FsError> {
         let rel = rel.as_ref();
         let path = self.path(rel)?;
@@ -296,20 +325,20 @@ impl OutputSet {
             .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
             .open(&path)
             .map_err(io_err(&path, "creating"))?;
-        let mut hasher = Sha256::new();
-        let mut size = 0u64;
-        // In pieces that stay in the cache between the hash and the copy into the kernel.
-        for piece in parts.iter().flat_map(|p| p.chunks(1 << 17)) {
-            hasher.update(piece);
+        let mut size = 0;
+        for piece in parts.iter().flat_map(|p| p.chunks(WRITEBACK_STEP)) {
             file.write_all(piece).map_err(io_err(&path, "writing"))?;
-            size += piece.len() as u64;
+            start_writeback(&file, size, piece.len());
+            size += piece.len();
         }
+        let thread = spawn_sync(file, &path)?;
+        let mut hasher = Sha256::new();
+        parts.iter().for_each(|p| hasher.update(p));
         let entry = ManifestEntry {
             name: rel_name(rel),
-            size,
+            size: parts.iter().map(|p| p.len() as u64).sum(),
             sha256: hex(&hasher.finalize()),
         };
-        let thread = spawn_sync(file, &path)?;
         self.record(entry, thread);
         Ok(path)
     }
