@@ -856,8 +856,8 @@ phi_deg = 25.0
     }
 
     #[test]
-    fn the_method_defaults_to_coulomb_face_and_an_unknown_one_names_the_key() {
-        assert_eq!(Scene::default().espm.method, Method::CoulombFace);
+    fn the_method_defaults_to_coulomb_overburden_and_an_unknown_one_names_the_key() {
+        assert_eq!(Scene::default().espm.method, Method::CoulombOverburden);
         let s = Scene::parse("[espm]\nmethod = \"paper\"\n", "x").unwrap();
         assert_eq!(s.espm.method.name(), "paper");
         let e = Scene::parse("[espm]\nmethod = \"magic\"\n", "x").unwrap_err();
@@ -879,7 +879,7 @@ phi_deg = 25.0
         assert_eq!(s, Scene::parse(&s.to_toml(), "round trip").unwrap());
         assert_eq!(
             Scene::default().espm.all_options(),
-            Method::COULOMB_FACE.to_vec()
+            Method::COULOMB_OVERBURDEN.to_vec()
         );
         let paper = Scene::parse("[espm]\nmethod = \"paper\"\n", "x").unwrap();
         assert!(paper.espm.all_options().is_empty());
