@@ -1176,3 +1176,31 @@ fn the_dem_boundary_takes_the_dem_pressure_at_x_b() {
         Err(KineticsError::NoDemPressure)
     ));
 }
+
+/// Past φ ≈ 42° (k > √2) the overburden start would need 1 − k D̂_yy → 0 at some X_b: those
+/// rows start lithostatic, and the warning names them (with `lsq-pressure`, which stays
+/// finite there).
+#[test]
+fn the_overburden_boundary_falls_back_to_lithostatic_where_k_dyy_nears_one() {
+    let case = Case {
+        phi: 55.0,
+        ..Case::new()
+    };
+    let kin = case.kinematics();
+    let mut s = scene(case.alpha, case.phi, case.beta, Some(1.0));
+    s.espm.options = vec![MethodOption::OverburdenBoundary, MethodOption::LsqPressure];
+    let res = run_flat(&kin, &s, 10.0).unwrap();
+    let (ends, _) = run_ends(&res);
+    let g = res.grid;
+    let mut fell_back = 0;
+    for &k in &ends {
+        let (_, iy) = g.coords(k);
+        let litho = 10.0 - g.y(iy);
+        let carry = 1.0 - res.k * kin.dyy[k] / kin.dnorm[k];
+        let expected = if carry < 0.1 { litho } else { litho / carry };
+        fell_back += usize::from(carry < 0.1 && litho > 0.0);
+        assert!((res.pressure[k] - expected).abs() <= 1e-9 * expected.max(1.0));
+    }
+    assert!(fell_back > 0, "no X_b with 1 - k D̂_yy < 0.1 at φ = 55°");
+    assert!(warned(&res, "overburden-boundary"), "{:?}", res.warnings);
+}
