@@ -3,7 +3,7 @@
 //! costs. Values are not checked (the quick scene is not the paper's scale).
 
 use espm::dem::RunOptions;
-use espm::reproduce::{FIGURES, Plan, Verdict, reproduce};
+use espm::reproduce::{FIGURES, Plan, Row, Verdict, reproduce};
 use std::path::{Path, PathBuf};
 
 fn out_dir() -> PathBuf {
@@ -102,6 +102,29 @@ fn the_quick_set_writes_every_figure_and_the_table() {
     );
     assert!(readme.contains("This invocation: CPU"));
     assert!(out.join("runs.md").exists());
+    // The built-in DEM writes the grains' pressure, so Fig. 16 also checks §5.2.1's
+    // lithostatic rigid region at X_b, with a number.
+    let fig16: Vec<&Row> = done
+        .outcomes
+        .iter()
+        .flat_map(|o| &o.rows)
+        .filter(|r| r.figure == "16")
+        .collect();
+    let rigid = fig16
+        .iter()
+        .find(|r| r.statement.contains("rigid region is lithostatic"))
+        .expect("Fig. 16's row of the rigid region");
+    let median: f64 = rigid
+        .ours
+        .split("median ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(median.is_finite() && median > 0.0, "{}", rigid.ours);
 }
 
 #[test]

@@ -287,7 +287,11 @@ pub fn run_pressure(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let espm_ratio = tip_ratio(kin, k, &espm_valid, &k.pressure, h_cut);
     let ok = dem_ratio >= 2.0 && espm_ratio >= 2.0;
     let either = dem_ratio >= 2.0 || espm_ratio >= 2.0;
-    Ok(vec![Row {
+    let boundary = k
+        .dem_pressure
+        .as_deref()
+        .and_then(|p| boundary_row(k, p, scene.gravity));
+    Ok(std::iter::once(Row {
         figure: "16".into(),
         statement: "a high-pressure region develops near the tip, in the DEM's (5.7) and in \
                     ESPM's (5.6) pressure"
@@ -317,5 +321,62 @@ pub fn run_pressure(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
                 }
             )
         },
-    }])
+    })
+    .chain(boundary)
+    .collect())
+}
+
+/// The DEM's continuum pressure over ρg(Y_s − Y) at X_b, the last node of each integrated run
+/// of three nodes or more in 0 ≤ Y ≤ H_bed: where the ODE (5.6) starts lithostatic (§5.2.1).
+fn boundary_ratios(k: &KineticsResult, dem: &[f64], gravity: f64) -> Vec<f64> {
+    let g = k.grid;
+    (0..g.ny)
+        .filter(|&iy| (0.0..=k.surface.h_bed).contains(&g.y(iy)))
+        .filter_map(|iy| {
+            let run: Vec<usize> = (0..g.nx)
+                .filter(|&ix| k.integrated[g.index(ix, iy)])
+                .collect();
+            let &ix = run.last().filter(|_| run.len() >= 3)?;
+            let depth = k.surface.over(&g, ix, iy)? - g.y(iy);
+            let p = dem[g.index(ix, iy)];
+            (depth > 0.0 && p.is_finite()).then(|| p / (k.rho * gravity * depth))
+        })
+        .collect()
+}
+
+/// The row of §5.2.1's lithostatic rigid region, where the DEM's pressure is known.
+fn boundary_row(k: &KineticsResult, dem: &[f64], gravity: f64) -> Option<Row> {
+    let ratios = boundary_ratios(k, dem, gravity);
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &r| {
+            (a.min(r), b.max(r))
+        });
+    let m = median(ratios)?;
+    let off = (m - 1.0).abs();
+    Some(Row {
+        figure: "16".into(),
+        statement: "the pressure in the rigid region is lithostatic (§5.2.1: where the ODE \
+                    (5.6) starts, at the yield boundary X_b)"
+            .into(),
+        ours: format!(
+            "the DEM's pressure as a continuum stress at X_b over ρg(Y_s − Y): median {} \
+             (range {}–{})",
+            num(m),
+            num(lo),
+            num(hi)
+        ),
+        how: "the same solve; dem_pressure (solid fraction × the grains' mean p_i, eq. 5.7) at \
+              the last node of each row's integrated run of three nodes or more, 0 ≤ Y ≤ H_bed; \
+              within 20% of 1 reproduced, within 50% partly"
+            .into(),
+        verdict: Verdict::of(off <= 0.2, off <= 0.5),
+        reason: if off <= 0.2 {
+            String::new()
+        } else {
+            "the bed ahead of the flowing wedge carries the plough's push without flowing \
+             (|D| below β|D|_max): docs/validation/NOTES.md 19–23"
+                .into()
+        },
+    })
 }
