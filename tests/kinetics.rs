@@ -421,7 +421,11 @@ impl Orders {
             assert!(self.p.contains(&rp), "phi {phi}: p error ratio {rp}");
             assert!(self.f.contains(&rf), "phi {phi}: F error ratio {rf}");
         }
-        for (ep, _, res) in runs {
+        for (ep, ef, res) in runs {
+            eprintln!(
+                "phi {phi} h {}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
+                res.grid.h, res.step_error
+            );
             let ratio = res.step_error / ep;
             assert!(
                 self.estimate.contains(&ratio),
@@ -438,11 +442,7 @@ fn manufactured_solution_recovers_p_and_f_at_second_order() {
         let m = Manufactured::new(phi);
         let hs = [0.5, 0.25, 0.125];
         let runs: Vec<(f64, f64, KineticsResult)> = hs.iter().map(|&h| m.errors(h)).collect();
-        for (h, (ep, ef, res)) in hs.iter().zip(&runs) {
-            eprintln!(
-                "phi {phi} h {h}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
-                res.step_error
-            );
+        for (_, _, res) in &runs {
             // Every row from the face to X_max flows and is integrated.
             let g = res.grid;
             assert!(res.yield_boundary.iter().all(|x| x == &Some(g.x(g.nx - 1))));
@@ -507,11 +507,7 @@ fn least_squares_pressure_recovers_p_and_f_at_second_order_and_resists_noise() {
             .iter()
             .map(|&h| m.errors_with(h, &lsq, 0.0))
             .collect();
-        for (ep, ef, res) in &runs {
-            eprintln!(
-                "phi {phi}: p error {ep:.3e}, F error {ef:.3e}, estimate {:.3e}",
-                res.step_error
-            );
+        for (_, _, res) in &runs {
             assert!(
                 res.warnings.iter().all(|w| !w.contains("ODE")),
                 "{:?}",
