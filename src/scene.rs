@@ -75,6 +75,16 @@ pub enum Method {
     #[serde(rename = "coulomb-overburden")]
     #[value(name = "coulomb-overburden")]
     CoulombOverburden,
+    /// `coulomb-overburden` with each pressure run's start raised by the momentum flux of the
+    /// decelerating bed ahead (docs/METHOD.md §4.10): [`Method::COULOMB_INERTIAL`].
+    #[serde(rename = "coulomb-inertial")]
+    #[value(name = "coulomb-inertial")]
+    CoulombInertial,
+    /// `rough-face` with `coulomb-inertial`'s start of each pressure run: overburden and the
+    /// bed's momentum flux (docs/METHOD.md §4.10): [`Method::ROUGH_INERTIAL`].
+    #[serde(rename = "rough-inertial")]
+    #[value(name = "rough-inertial")]
+    RoughInertial,
 }
 
 impl Method {
@@ -106,6 +116,24 @@ impl Method {
         MethodOption::OverburdenBoundary,
     ];
 
+    /// The options of the preset `coulomb-inertial`: `coulomb-overburden`'s, and p(X_b) raised
+    /// by the bed's momentum flux, ρ ∫ a_x dX from X_b to the end of the bed ahead.
+    pub const COULOMB_INERTIAL: &'static [MethodOption] = &[
+        MethodOption::NoSlipFace,
+        MethodOption::WallFriction,
+        MethodOption::OverburdenBoundary,
+        MethodOption::InertialBoundary,
+    ];
+
+    /// The options of the preset `rough-inertial`: `rough-face`'s, and `coulomb-inertial`'s
+    /// p(X_b).
+    pub const ROUGH_INERTIAL: &'static [MethodOption] = &[
+        MethodOption::NoSlipFace,
+        MethodOption::RoughFace,
+        MethodOption::OverburdenBoundary,
+        MethodOption::InertialBoundary,
+    ];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
@@ -115,6 +143,8 @@ impl Method {
             Method::CoulombFace => "coulomb-face",
             Method::RoughFace => "rough-face",
             Method::CoulombOverburden => "coulomb-overburden",
+            Method::CoulombInertial => "coulomb-inertial",
+            Method::RoughInertial => "rough-inertial",
         }
     }
 
@@ -127,6 +157,8 @@ impl Method {
             Method::CoulombFace => Method::COULOMB_FACE,
             Method::RoughFace => Method::ROUGH_FACE,
             Method::CoulombOverburden => Method::COULOMB_OVERBURDEN,
+            Method::CoulombInertial => Method::COULOMB_INERTIAL,
+            Method::RoughInertial => Method::ROUGH_INERTIAL,
         }
     }
 }
@@ -173,6 +205,10 @@ pub enum MethodOption {
     /// stress (5.1) there carries the overburden, p (1 − k D̂_yy) = ρg(Y_s − Y), instead of
     /// p = ρg(Y_s − Y), with which σ_yy jumps at the yield boundary.
     OverburdenBoundary,
+    /// Each flowing run's p(X_b) raised by the momentum the bed ahead gives up as the plough
+    /// slows it, ρ ∫_{X_b}^{X_e} a_x dX along the row (the x-balance (5.4) with isotropic
+    /// stress ahead of the flow): the rigid region is not static but decelerating.
+    InertialBoundary,
 }
 
 impl MethodOption {
@@ -189,6 +225,7 @@ impl MethodOption {
             MethodOption::RoughFace => "rough-face",
             MethodOption::DemBoundary => "dem-boundary",
             MethodOption::OverburdenBoundary => "overburden-boundary",
+            MethodOption::InertialBoundary => "inertial-boundary",
         }
     }
 }

@@ -1200,3 +1200,40 @@ fn the_overburden_boundary_falls_back_to_lithostatic_where_k_dyy_nears_one() {
     assert!(fell_back > 0, "no X_b with 1 - k D̂_yy < 0.1 at φ = 55°");
     assert!(warned(&res, "overburden-boundary"), "{:?}", res.warnings);
 }
+
+/// `inertial-boundary` raises each run's p(X_b) by ρ ∫_{X_b}^{X_e} a_x dX, the momentum the bed
+/// ahead gives up (X_e the row's last bed node, here the grid's edge, which is warned of). The
+/// corner flow with a_x = A e^{−X/L} in place of its own: the integral is ρ A L (e^{−X_b/L} −
+/// e^{−X_e/L}), met by the trapezoidal rule at second order in h.
+#[test]
+fn the_inertial_boundary_adds_the_bed_s_momentum_flux_at_second_order() {
+    let (amp, len, rho) = (3.0, 5.0, 1.0);
+    let error = |h: f64| -> f64 {
+        let case = Case { h, ..Case::new() };
+        let g = grid(h, case.alpha, 10.0, 24.0);
+        let corner = plough_flow(case.alpha, case.vc);
+        let kin = kinematics(g, case.alpha, |x, y| Point {
+            a: [amp * (-x / len).exp(), corner(x, y).a[1]],
+            ..corner(x, y)
+        });
+        let paper = case.run(&kin).unwrap();
+        let mut s = scene(case.alpha, case.phi, case.beta, Some(rho));
+        s.espm.options = vec![MethodOption::InertialBoundary];
+        let res = run_flat(&kin, &s, 10.0).unwrap();
+        assert!(warned(&res, "grid's edge"), "{:?}", res.warnings);
+        let (ends, _) = run_ends(&res);
+        assert!(ends.len() >= 5, "{} runs of two nodes or more", ends.len());
+        let x_e = g.x(g.nx - 1);
+        ends.iter()
+            .map(|&k| {
+                let x_b = g.x(g.coords(k).0);
+                let flux = rho * amp * len * ((-x_b / len).exp() - (-x_e / len).exp());
+                rel(res.pressure[k] - paper.pressure[k], flux)
+            })
+            .fold(0.0, f64::max)
+    };
+    let (coarse, fine) = (error(0.5), error(0.25));
+    eprintln!("inertial boundary: relative error {coarse:.3e} at h = 0.5, {fine:.3e} at 0.25");
+    assert!(coarse < 2e-3, "{coarse}");
+    assert!(fine < coarse / 3.0, "{fine} vs {coarse}: not second order");
+}

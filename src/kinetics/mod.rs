@@ -326,6 +326,7 @@ pub fn solve_with(
             .flatten(),
         least_squares: scene.espm.uses(MethodOption::LsqPressure),
         boundary,
+        inflow: scene.espm.uses(MethodOption::InertialBoundary),
     };
     let (p, w) = pressure::solve(kin, &setup)?;
     warnings.extend(w);

@@ -82,6 +82,9 @@ pub struct PressureSetup<'a> {
     pub least_squares: bool,
     /// Each run's starting value p(X_b).
     pub boundary: Boundary<'a>,
+    /// Option `inertial-boundary` (docs/METHOD.md §4.10): each run's p(X_b) gains the
+    /// momentum flux of the bed ahead, [`inflow`]; not with [`Boundary::Dem`], which holds it.
+    pub inflow: bool,
 }
 
 /// The starting value p(X_b) of each flowing run of two nodes or more (docs/METHOD.md §4.8,
@@ -200,9 +203,7 @@ pub fn solve(
     let g = &kin.grid;
     let mut p = lithostatic(kin, setup);
     let runs = integrated_runs(kin, setup);
-    let mut warnings: Vec<String> = set_boundary(kin, setup, &runs, &mut p)
-        .into_iter()
-        .collect();
+    let mut warnings = set_boundary(kin, setup, &runs, &mut p);
     let mut integrated = vec![false; g.len()];
     for r in &runs {
         for ix in r.first..=r.last {
@@ -245,16 +246,17 @@ pub fn solve(
     ))
 }
 
-/// Sets the last node (X_b) of each run of two nodes or more by `setup.boundary`; returns a
-/// warning naming the rows where the rule gives no value (they keep lithostatic). A run of one
-/// node is the face's own node, a cell the blade fills in part (the DEM's continuum pressure
-/// there reads low with its solid fraction); it keeps lithostatic.
+/// Sets the last node (X_b) of each run of two nodes or more by `setup.boundary`, plus the
+/// bed's momentum flux with `setup.inflow`; returns the warnings: the rows where the rule gives
+/// no value (they keep lithostatic), and those whose bed ahead the grid cuts. A run of one node
+/// is the face's own node, a cell the blade fills in part (the DEM's continuum pressure there
+/// reads low with its solid fraction); it keeps lithostatic.
 fn set_boundary(
     kin: &Kinematics,
     setup: &PressureSetup,
     runs: &[RowRun],
     p: &mut [f64],
-) -> Option<String> {
+) -> Vec<String> {
     let g = &kin.grid;
     let value = |k: usize, lithostatic: f64| -> Option<f64> {
         match setup.boundary {
@@ -266,24 +268,76 @@ fn set_boundary(
             }
         }
     };
-    let mut kept = Vec::new();
+    let inflow_on = setup.inflow && !matches!(setup.boundary, Boundary::Dem(_));
+    let (mut kept, mut cut) = (Vec::new(), Vec::new());
     for r in runs.iter().filter(|r| r.last > r.first) {
         let k = g.index(r.last, r.iy);
         match value(k, p[k]) {
             Some(b) => p[k] = b,
             None => kept.push(g.y(r.iy).to_string()),
         }
+        if inflow_on {
+            let flux = inflow(kin, setup, *r);
+            p[k] += flux.pressure;
+            if flux.cut {
+                cut.push(g.y(r.iy).to_string());
+            }
+        }
     }
-    (!kept.is_empty()).then(|| {
+    let mut warnings = Vec::new();
+    if !kept.is_empty() {
         let rule = match setup.boundary {
             Boundary::Dem(_) => "dem-boundary: the DEM's pressure is missing",
             _ => "overburden-boundary: 1 - k D̂_yy < 0.1 (φ near 42°?)",
         };
-        format!(
+        warnings.push(format!(
             "{rule} at X_b of the rows Y = {}; they start lithostatic",
             kept.join(", ")
-        )
-    })
+        ));
+    }
+    if !cut.is_empty() {
+        warnings.push(format!(
+            "inertial-boundary: the bed ahead of X_b reaches the grid's edge (X = {}) in the \
+             rows Y = {}: the momentum flux of the bed beyond it is not counted, and p(X_b) is \
+             low by it. A region of interest reaching the undisturbed bed (--region) counts it",
+            g.x(g.nx - 1),
+            cut.join(", ")
+        ));
+    }
+    warnings
+}
+
+/// The momentum flux the bed ahead of a run passes to it.
+struct Inflow {
+    /// ρ ∫ a_x dX from X_b to the end of the bed ahead.
+    pressure: f64,
+    /// True when the bed ahead reaches the grid's last column.
+    cut: bool,
+}
+
+/// Option `inertial-boundary`: the x-momentum balance (5.4) of the bed ahead of X_b, with
+/// its stress isotropic and its shear's gradient neglected there, ∂p/∂X = −ρ a_x: the grains
+/// the plough slows on their way in (a_x > 0 in its frame) load X_b by ρ ∫_{X_b}^{X_e} a_x dX,
+/// X_e the last node of the bed ahead along the row (valid, at or below the free surface).
+/// For V = V_x(X) x̂ that is ½ρ(V_x(X_e)² − V_x(X_b)²). The trapezoidal rule over the nodes.
+fn inflow(kin: &Kinematics, setup: &PressureSetup, run: RowRun) -> Inflow {
+    let g = &kin.grid;
+    let bed = |ix: usize| {
+        let k = g.index(ix, run.iy);
+        kin.valid[k] && kin.ax[k].is_finite() && setup.surface.below(g, ix, run.iy)
+    };
+    let end = (run.last + 1..g.nx)
+        .take_while(|&ix| bed(ix))
+        .last()
+        .unwrap_or(run.last);
+    let a = |ix: usize| kin.ax[g.index(ix, run.iy)];
+    let integral: f64 = (run.last..end)
+        .map(|ix| 0.5 * (a(ix) + a(ix + 1)) * g.h)
+        .sum();
+    Inflow {
+        pressure: setup.rho * integral,
+        cut: end == g.nx - 1,
+    }
 }
 
 /// The flowing runs of the rows 0 ≤ Y ≤ H_bed: where p is solved for.
