@@ -2,12 +2,16 @@
 //! it is written: its code blocks are taken from README.md and run, in a temporary directory
 //! that holds a copy of `fixtures/liggghts/plough_small`, with the built `espm-post` on PATH.
 //! The `sh` blocks run in bash (`-euo pipefail`), the `python` blocks in Debian's python3
-//! (h5py; xarray with h5netcdf and pandas). A missing h5py, xarray or pvpython skips its block
-//! with a message, and fails the test when `CI` is set.
+//! (h5py; xarray with h5netcdf and pandas). The ParaView block runs under `xvfb-run`, and the
+//! view it renders, `walk/view.png`, is decoded and looked at (size, 1:1, colours). A missing
+//! h5py, xarray, pvpython, xvfb-run or xauth skips its block with a message, and fails the test
+//! when `CI` is set.
 
 mod util;
 
 use espm::output::h5::read_h5;
+use plotters::style::colors::colormaps::ViridisRGB;
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use util::{DEBIAN_PYTHON, repo, require_h5py, require_tool, require_xarray};
@@ -121,13 +125,164 @@ fn the_walkthrough_runs_as_written() {
     if require_xarray() {
         check_xarray_example(&blocks[2].1, &root, &out);
     }
-    if require_tool("pvpython") {
+    let paraview = ["pvpython", "xvfb-run", "xauth"].map(require_tool);
+    if paraview.iter().all(|&present| present) && require_h5py() {
         run("bash", &["-euo", "pipefail", "-c"], &blocks[3].1, &root);
         let state = std::fs::read_to_string(root.join("walk/view.pvsm")).unwrap();
         for needle in ["walk/out/fields.vti", "walk/out/geometry.vtp", "Glyph"] {
             assert!(state.contains(needle), "walk/view.pvsm lacks {needle}");
         }
+        check_view(&blocks[3].1, &root.join("walk/view.png"), &out);
     }
+}
+
+/// An 8-bit RGB image, row by row from the top.
+struct Picture {
+    width: usize,
+    height: usize,
+    rgb: Vec<[u8; 3]>,
+}
+
+type Lines = std::ops::RangeInclusive<usize>;
+
+impl Picture {
+    /// Decodes the PNG at `path` (RGB or RGBA; alpha dropped).
+    fn read(path: &Path) -> Picture {
+        let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+        let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+        decoder.set_transformations(png::Transformations::normalize_to_color8());
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let channels = match info.color_type {
+            png::ColorType::Rgb => 3,
+            png::ColorType::Rgba => 4,
+            other => panic!("{path:?} is {other:?}, not RGB"),
+        };
+        let rgb = buf[..info.buffer_size()]
+            .chunks_exact(channels)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        let (width, height) = (info.width as usize, info.height as usize);
+        Picture { width, height, rgb }
+    }
+
+    fn at(&self, col: usize, row: usize) -> [u8; 3] {
+        self.rgb[row * self.width + col]
+    }
+
+    /// The box of the columns and of the rows of which at least a twentieth are pixels that
+    /// `is` holds for (a colour's region, without the stray anti-aliased pixels of text).
+    fn region(&self, is: impl Fn([u8; 3]) -> bool) -> (Lines, Lines) {
+        let (w, h) = (self.width, self.height);
+        let lines = |n: usize, long: usize, count: &dyn Fn(usize) -> usize| -> Lines {
+            let many: Vec<usize> = (0..n).filter(|&i| count(i) >= long / 20).collect();
+            let (lo, hi) = (many.first(), many.last());
+            *lo.expect("a region of the colour")..=*hi.unwrap()
+        };
+        let cols = lines(w, h, &|c| (0..h).filter(|&r| is(self.at(c, r))).count());
+        let rows = lines(h, w, &|r| (0..w).filter(|&c| is(self.at(c, r))).count());
+        (cols, rows)
+    }
+
+    /// The pixels of columns `cols` and rows `rows`.
+    fn within(&self, cols: Lines, rows: Lines) -> Vec<[u8; 3]> {
+        rows.flat_map(|r| cols.clone().map(move |c| self.at(c, r)))
+            .collect()
+    }
+}
+
+/// The largest difference of one channel between two colours.
+fn distance(a: [u8; 3], b: [u8; 3]) -> u8 {
+    (0..3).map(|i| a[i].abs_diff(b[i])).max().unwrap()
+}
+
+/// How many of `pixels` lie within 8 of viridis (plotters' table, matplotlib's map), counted
+/// by the quarter of the map they are nearest to.
+fn viridis_quarters(pixels: &[[u8; 3]]) -> [usize; 4] {
+    let map: Vec<[u8; 3]> = (0..256)
+        .map(|i| ViridisRGB::get_color_normalized(i as f32, 0.0, 255.0))
+        .map(|c| [c.0, c.1, c.2])
+        .collect();
+    let mut quarters = [0; 4];
+    for &c in pixels {
+        let nearest = (0..map.len()).min_by_key(|&i| distance(c, map[i])).unwrap();
+        if distance(c, map[nearest]) <= 8 {
+            quarters[nearest / 64] += 1;
+        }
+    }
+    quarters
+}
+
+/// The numbers in `code` from `{key}[` to the next `]`, as in `key=[1600, 620]`.
+fn numbers_after(code: &str, key: &str) -> Vec<f64> {
+    let start = code
+        .find(&format!("{key}["))
+        .unwrap_or_else(|| panic!("the ParaView block sets no {key}"))
+        + key.len()
+        + 1;
+    let list = &code[start..start + code[start..].find(']').unwrap()];
+    list.split(',').map(|n| n.trim().parse().unwrap()).collect()
+}
+
+/// `walk/view.png` as the ParaView block `code` asks for it: the size of its
+/// `ImageResolution`, and nowhere a NaN colour of ParaView's own (5.11: yellow for its default
+/// map, red for its viridis preset); the grid, found as
+/// the region of the block's `NanColor`, drawn at 1:1 and filling most of the frame; in it,
+/// the pressure in colours of every quarter of viridis, the white arrows of V, the black face
+/// and the magenta free surface.
+fn check_view(code: &str, png: &Path, out: &Path) {
+    let picture = Picture::read(png);
+    let (w, h) = (picture.width, picture.height);
+    let size = numbers_after(code, "ImageResolution=");
+    assert_eq!(vec![w as f64, h as f64], size, "the size of {png:?}");
+    let distinct: HashSet<&[u8; 3]> = picture.rgb.iter().collect();
+    assert!(distinct.len() >= 100, "{png:?}: {} colours", distinct.len());
+    for (own, colour) in [
+        ("the default map", [255, 255, 0]),
+        ("the viridis preset", [255, 0, 0]),
+    ] {
+        let seen = picture.rgb.iter().filter(|&&c| distance(c, colour) <= 10);
+        assert_eq!(
+            seen.count(),
+            0,
+            "{png:?} has ParaView's NaN colour for {own}"
+        );
+    }
+
+    let nan = numbers_after(code, "NanColor = ");
+    let grey = [0, 1, 2].map(|i| (nan[i] * 255.0).round() as u8);
+    let (cols, rows) = picture.region(|c| distance(c, grey) <= 2);
+    let (wide, high) = (cols.end() - cols.start(), rows.end() - rows.start());
+    let grid = read_h5(&out.join("fields.h5")).unwrap().grid;
+    let aspect = (grid.nx - 1) as f64 / (grid.ny - 1) as f64;
+    let drawn = wide as f64 / high as f64;
+    assert!(
+        (drawn / aspect - 1.0).abs() < 0.01,
+        "the grid drawn {wide} x {high} px, {drawn:.4} wide per high; {aspect:.4} at 1:1"
+    );
+    assert!(
+        wide > w * 6 / 10 && high > h * 6 / 10,
+        "the grid fills {wide} x {high} of {w} x {h} px"
+    );
+
+    let inside = picture.within(cols, rows);
+    let area = inside.len();
+    let quarters = viridis_quarters(&inside);
+    assert!(
+        quarters.iter().all(|&n| n >= area / 1000) && quarters.iter().sum::<usize>() >= area / 20,
+        "pixels of viridis by quarter {quarters:?}, of {area} in the grid"
+    );
+    let count = |colour: [u8; 3]| inside.iter().filter(|&&c| c == colour).count();
+    let (white, black, magenta) = (count([255; 3]), count([0; 3]), count([255, 0, 255]));
+    assert!(
+        white >= area / 200,
+        "{white} white pixels (arrows) of {area}"
+    );
+    assert!(
+        black >= 100 && magenta >= 100,
+        "{black} black pixels (the face), {magenta} magenta (the free surface)"
+    );
 }
 
 /// The Python example prints the unit, the node count of `bed`, the command, and p along

@@ -44,12 +44,14 @@ pub fn box_2d(lo: [f64; 2], hi: [f64; 2], top: Boundary) -> SimBox {
 }
 
 /// The Debian package that provides each external tool a test may need.
-const PACKAGES: [(&str, &str); 7] = [
+const PACKAGES: [(&str, &str); 9] = [
     ("liggghts", "liggghts"),
     ("lmp", "lammps"),
     ("mpirun", "openmpi-bin"),
     ("h5dump", "hdf5-tools"),
     ("pvpython", "python3-paraview"),
+    ("xvfb-run", "xvfb"),
+    ("xauth", "xauth"),
     ("h5py", "python3-h5py"),
     ("xarray", "python3-xarray python3-h5netcdf"),
 ];
