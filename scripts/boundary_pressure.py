@@ -6,7 +6,8 @@ usage: boundary_pressure.py ESPM_POST OUTROOT RUNDIR...
 RUNDIR is a built-in DEM run whose dumps carry the grains' pressure (5.7), e.g.
 docs/paper/runs/mu0.3_vc10_d0.67_seed1-*. For each it runs `ESPM_POST RUNDIR --method
 coulomb-face --phi PHI --from-time T` as it is, with `--option overburden-boundary` and with
-`--option dem-boundary`, into OUTROOT/NAME, NAME-ob and NAME-db, where PHI is the validation's measured φ for the run's μ
+`--option dem-boundary`, and with `--option overburden-boundary --option inertial-boundary`
+(the preset `coulomb-inertial`), into OUTROOT/NAME, NAME-ob, NAME-db and NAME-in, where PHI is the validation's measured φ for the run's μ
 (docs/validation/validation.csv) and T the start of the scene's `dem.window`. It prints one
 markdown row per run:
 - the DEM's continuum pressure (`fields.h5` `dem_pressure`) over the lithostatic p that ESPM
@@ -17,7 +18,10 @@ markdown row per run:
 - p inside the runs (the face's node and X_b left out) against the DEM's continuum pressure:
   the median of |p / p_DEM - 1| with the lithostatic X_b and with `dem-boundary`;
 - ESPM's F_N over the DEM's front above the tip (`dem.front_above_tip`) for the three, and
-  F_x, F_y, delta against it with each option (signed: -10% is 10% short).
+  F_x, F_y, delta against it with each option (signed: -10% is 10% short);
+- with `overburden-boundary` alone and with `inertial-boundary` added: ESPM's p(X_b) over the
+  DEM's continuum pressure there (median and range over the same rows), and the latter's F_N
+  over the DEM's front above the tip.
 Needs h5py (Debian: python3-h5py), hence /usr/bin/python3.
 """
 import csv
@@ -72,6 +76,20 @@ def boundary_ratios(out):
     return rows
 
 
+def start_ratios(out):
+    """ESPM's p(X_b) over the DEM's continuum pressure there, per row as in boundary_ratios."""
+    with h5py.File(os.path.join(out, "fields.h5")) as f:
+        y = f["Y"][:]
+        p, dem = f["pressure"][:], f["dem_pressure"][:]
+        run = f["masks/integrated"][:].astype(bool)
+    ratios = []
+    for iy in np.where((y >= 0) & (y <= 8))[0]:
+        nodes = np.where(run[iy])[0]
+        if len(nodes) >= 3:
+            ratios.append(p[iy, nodes.max()] / dem[iy, nodes.max()])
+    return f"{statistics.median(ratios):.2f} ({min(ratios):.2f}–{max(ratios):.2f})"
+
+
 def inside_error(out):
     """Median |p / dem_pressure - 1| over the integrated runs' nodes of the rows 0 <= Y <= 8,
     the face's own node and X_b left out (the one partly blade, the other set by the rule)."""
@@ -99,8 +117,10 @@ def main():
           "up to X (median) | F_N / DEM's above the tip: lithostatic X_b | "
           "`overburden-boundary` | `dem-boundary` | F_x, F_y, δ against the DEM above the "
           "tip: `overburden-boundary` | `dem-boundary` | p inside the runs against the DEM's, "
-          "median of abs(p/p_DEM - 1): lithostatic X_b | `dem-boundary` |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "median of abs(p/p_DEM - 1): lithostatic X_b | `dem-boundary` | p(X_b) / DEM p there: "
+          "`overburden-boundary` | `+ inertial-boundary` | F_N / DEM's above the tip: "
+          "`+ inertial-boundary` |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for run in runs:
         with open(os.path.join(run, "scene.toml"), "rb") as f:
             scene = tomllib.load(f)
@@ -108,10 +128,12 @@ def main():
         start = scene["dem"]["window"][0] / speed
         args = ["--method", "coulomb-face", "--phi", phi[mu], "--from-time", str(start)]
         name = os.path.basename(run.rstrip("/")).rsplit("-", 1)[0]
-        out = {tag: os.path.join(root, name + tag) for tag in ("", "-ob", "-db")}
+        out = {tag: os.path.join(root, name + tag) for tag in ("", "-ob", "-db", "-in")}
         base = solve(espm_post, run, out[""], args)
         ob = solve(espm_post, run, out["-ob"], args + ["--option", "overburden-boundary"])
         db = solve(espm_post, run, out["-db"], args + ["--option", "dem-boundary"])
+        inertial = solve(espm_post, run, out["-in"], args + [
+            "--option", "overburden-boundary", "--option", "inertial-boundary"])
         rows = boundary_ratios(out[""])
         ratio = [r[1] for r in rows]
         dem = base["dem"]["front_above_tip"]
@@ -127,7 +149,8 @@ def main():
               f"| {statistics.median(ratio):.2f} ({min(ratio):.2f}–{max(ratio):.2f}) "
               f"| {np.nanmedian([r[2] for r in rows]):.1f} "
               f"| {fn(base)} | {fn(ob)} | {fn(db)} | {against(ob)} | {against(db)} "
-              f"| {inside_error(out['']):.2f} | {inside_error(out['-db']):.2f} |")
+              f"| {inside_error(out['']):.2f} | {inside_error(out['-db']):.2f} "
+              f"| {start_ratios(out['-ob'])} | {start_ratios(out['-in'])} | {fn(inertial)} |")
 
 
 if __name__ == "__main__":
