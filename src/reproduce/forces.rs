@@ -12,7 +12,7 @@
 //! Outputs: `DIR/fig17/mu0.07/` and `mu0.3/` (`sweep.csv`, `sweep.md`, `sweep.png`),
 //! `DIR/fig19/phi.csv` and `phi.png` (F against φ on the base run, with the DEM force).
 
-use super::scenes::with_mu;
+use super::scenes::{Material, with_mu};
 use super::{Ctx, Row, Verdict, num};
 use crate::kinetics::rheology::phi_tensile_deg;
 use crate::plot::{Labels, Series, lines};
@@ -23,23 +23,23 @@ use crate::studies::table::{Cell, Table};
 use crate::studies::variant::{Variant, vary};
 use std::rc::Rc;
 
-/// The sweep of material `(mu, phi)`, once per command.
-pub fn sweep_of(ctx: &Ctx, (mu, phi): (f64, f64)) -> anyhow::Result<Rc<Sweep>> {
-    let name = format!("mu{}", short(mu));
+/// The sweep of material `m` over its speeds, once per command.
+pub fn sweep_of(ctx: &Ctx, m: &Material) -> anyhow::Result<Rc<Sweep>> {
+    let name = format!("mu{}", short(m.mu));
     if let Some(s) = ctx.sweeps.borrow().get(&name) {
         return Ok(s.clone());
     }
-    let mut base = with_mu(&ctx.base, mu)?;
-    base.espm.phi_deg = phi;
+    let mut base = with_mu(&ctx.base, m.mu)?;
+    base.espm.phi_deg = m.phi;
     let out = ctx.out.join("fig17").join(&name);
-    for &v in &ctx.lists.speeds {
+    for &v in &m.speeds {
         let label = format!("vc{}", short(v));
         let scene = vary(&base, &Variant::speed(v), &label)?;
         ctx.store.link(&out, &label, &scene)?;
     }
     let s = Rc::new(sweep(&SweepPlan {
         scene: base,
-        speeds: ctx.lists.speeds.clone(),
+        speeds: m.speeds.clone(),
         out,
         opts: Default::default(),
         avg: Ctx::averaging(false),
@@ -81,7 +81,7 @@ fn refused(s: &Sweep) -> Vec<String> {
 /// Runs Fig. 17.
 pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for &m in &ctx.lists.materials {
+    for m in &ctx.lists.materials {
         let s = sweep_of(ctx, m)?;
         let all = forces(&s);
         let ratios: Vec<String> = all
@@ -123,9 +123,9 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
             statement: format!(
                 "ESPM (φ = {}°) matches the DEM (μ = {}) qualitatively, with quantitative \
                  deviations (Fig. 17{})",
-                m.1,
-                m.0,
-                if m.0 < 0.1 { "a, steel" } else { "b, gravel" }
+                m.phi,
+                m.mu,
+                if m.mu < 0.1 { "a, steel" } else { "b, gravel" }
             ),
             ours: ratios.join("; "),
             how: format!(
@@ -133,14 +133,13 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
                  same signs and trend = qualitative, within a factor 2 = reproduced; \
                  fig17/mu{}/sweep.csv",
                 if ctx.quick { "quick" } else { "paper" },
-                m.0,
-                ctx.lists
-                    .speeds
+                m.mu,
+                m.speeds
                     .iter()
                     .map(|v| short(*v))
                     .collect::<Vec<_>>()
                     .join(", "),
-                short(m.0)
+                short(m.mu)
             ),
             verdict: verdict.clone(),
             reason: match (&verdict, refusals.is_empty()) {
@@ -166,9 +165,9 @@ pub fn run_sweep(ctx: &Ctx, _dir: &std::path::Path) -> anyhow::Result<Vec<Row>> 
             },
         });
     }
-    for &m in &ctx.lists.materials {
+    for m in &ctx.lists.materials {
         let s = sweep_of(ctx, m)?;
-        rows.push(slope_row(m.0, &s));
+        rows.push(slope_row(m.mu, &s));
     }
     Ok(rows)
 }
@@ -270,7 +269,7 @@ fn slope_row(mu: f64, s: &Sweep) -> Row {
 /// Runs Fig. 19.
 pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for &m in &ctx.lists.materials {
+    for m in &ctx.lists.materials {
         let s = sweep_of(ctx, m)?;
         let r = &s.rows[0];
         let espm = r.espm().map(|f| f.fx.mean);
@@ -291,7 +290,7 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
                         short(r.speed),
                         num(v.phi_deg),
                         num(d),
-                        m.1,
+                        m.phi,
                         num(e),
                         num(p)
                     ),
@@ -304,7 +303,7 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
                 )
             }
             (_, _, _, None) => (
-                format!("v_c {}: no ESPM force at φ = {}°", short(r.speed), m.1),
+                format!("v_c {}: no ESPM force at φ = {}°", short(r.speed), m.phi),
                 Verdict::NotYetRun,
                 refused(&s).join("; "),
             ),
@@ -333,7 +332,7 @@ pub fn run_psi(ctx: &Ctx, dir: &std::path::Path) -> anyhow::Result<Vec<Row>> {
             figure: "19".into(),
             statement: format!(
                 "with φ = ψ (eq. 6.1) the match with the DEM improves at low speed (μ = {})",
-                m.0
+                m.mu
             ),
             ours,
             how: "`studies::psi` on the lowest speed of the Fig. 17 sweep; fig17/mu*/sweep.csv"

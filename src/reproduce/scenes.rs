@@ -16,6 +16,17 @@ pub fn quick(out: &Path) -> anyhow::Result<Scene> {
     Ok(s)
 }
 
+/// A material of Fig. 17: its grains' friction, the φ ESPM takes for it, and the speeds run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    /// μ of the grains.
+    pub mu: f64,
+    /// φ (degrees).
+    pub phi: f64,
+    /// v_c of its sweep, ascending.
+    pub speeds: Vec<f64>,
+}
+
 /// The values each figure moves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lists {
@@ -27,12 +38,10 @@ pub struct Lists {
     pub vc: Vec<f64>,
     /// μ of Figs. 7 and 12 (the paper's 0.5; the quick set's base μ, to share its runs).
     pub mu_fig7_12: f64,
-    /// Fig. 17: the materials, μ and φ (degrees).
-    pub materials: Vec<(f64, f64)>,
+    /// Fig. 17: the materials with their speeds.
+    pub materials: Vec<Material>,
     /// Fig. 15: β at v_c = 5.
     pub beta: Vec<f64>,
-    /// Fig. 17: v_c of the two materials.
-    pub speeds: Vec<f64>,
     /// Fig. 19: φ of the sensitivity (degrees).
     pub phi: Vec<f64>,
 }
@@ -49,9 +58,12 @@ impl Lists {
                 mu_fig7_12: 0.3,
                 // φ = 30° makes (5.6) diverge on the quick scene's coarse field (measured): the
                 // quick set exercises the sweep at the scene's own φ
-                materials: vec![(0.3, 25.0)],
+                materials: vec![Material {
+                    mu: 0.3,
+                    phi: 25.0,
+                    speeds: vec![5.0, 10.0],
+                }],
                 beta: vec![0.02, 0.05, 0.1, 0.2],
-                speeds: vec![5.0, 10.0],
                 phi: vec![25.0, 30.0],
             }
         } else {
@@ -61,12 +73,24 @@ impl Lists {
                 // d = 0.5, 0.67, 1 (0.25's 64 000 grains are left out).
                 d_scale: vec![0.5 / 0.67, 1.0, 1.0 / 0.67],
                 // The slow runs of Fig. 17 (μ = 0.3) serve here too.
-                vc: vec![2.0, 3.0, 5.0, 10.0],
+                vc: vec![1.0, 2.0, 3.0, 5.0, 10.0],
                 mu_fig7_12: 0.3,
-                materials: vec![(0.3, 30.0)],
+                materials: vec![
+                    // Steel: the validation's runs (docs/validation/), v_c = 5 to 20.
+                    Material {
+                        mu: 0.07,
+                        phi: 21.3,
+                        speeds: vec![5.0, 10.0, 20.0],
+                    },
+                    // Gravel: three speeds below √(2gH) = 4.47 and three above, for
+                    // §6.1.1's change of slope.
+                    Material {
+                        mu: 0.3,
+                        phi: 30.0,
+                        speeds: vec![1.0, 2.0, 3.0, 5.0, 10.0, 20.0],
+                    },
+                ],
                 beta: vec![0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2],
-                // Two speeds either side of √(2gH) = 4.47 for §6.1.1's change of slope.
-                speeds: vec![2.0, 3.0, 5.0, 10.0],
                 phi: vec![20.0, 25.0, 30.0, 35.0],
             }
         }
@@ -83,12 +107,13 @@ impl Lists {
         Some(match id {
             "11" => "d = 0.25 (7.1x the grains at 0.37x the step: about 19x a run's cost)",
             "12" => {
-                "v_c = 0.1 to 1 (the steps grow as 1/v_c: v_c = 0.1 is 100x those of v_c = 10), \
-                 and μ = 0.3 here, not the paper's 0.5, to share the μ = 0.3 runs"
+                "v_c = 0.1 and 0.5 (the steps grow as 1/v_c: v_c = 0.1 is 100x those of v_c = \
+                 10), and μ = 0.3 here, not the paper's 0.5, to share the μ = 0.3 runs"
             }
             "7" => "μ = 0.3 here, not the paper's 0.5, to share the μ = 0.3 runs",
             "17" | "19" => {
-                "μ = 0.07 with φ = 21.3° (steel: its own settled bed and runs), and v_c below 2"
+                "v_c below 5 for μ = 0.07 (steel: its runs are the validation's, v_c = 5, 10, \
+                 20), and v_c below 1 (the paper's 0.1 to 1)"
             }
             _ => return None,
         })

@@ -522,13 +522,14 @@ pub fn run_vc(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
         },
         reason: format!(
             "over v_c = {} D / v_c {}; how far the deformation reaches at low speed is not \
-             measured, and v_c below 2 is not in the lists",
+             measured, and v_c below {} is not in the lists",
             list(values),
             if diffs > 0 {
                 "does change beyond the noise floor"
             } else {
                 "does not change beyond the noise floor"
-            }
+            },
+            values.first().map_or("—".into(), |v| short(*v))
         ),
     }])
 }
