@@ -485,6 +485,83 @@ pub fn run_d(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     }])
 }
 
+/// Fig. 12's reach: the fraction of the line's largest |D| below which the bed counts as
+/// undeformed, set before the runs.
+const REACH_FRACTION: f64 = 0.1;
+
+/// How far ahead the deformation reaches along the line `nodes` (ordered by X): the largest X
+/// where |D| = √(D_xx² + D_yy² + 2D_xy²) is at least [`REACH_FRACTION`] of the line's largest.
+fn reach(grid: &Shared, run: &RunStrain, nodes: &[usize]) -> Option<f64> {
+    let nx = (grid.i.1 - grid.i.0 + 1) as usize;
+    let norm = |k: usize| -> Option<f64> {
+        let (xx, yy, xy) = (run.dxx[k]?, run.dyy[k]?, run.dxy[k]?);
+        Some((xx * xx + yy * yy + 2.0 * xy * xy).sqrt())
+    };
+    let peak = nodes.iter().filter_map(|&k| norm(k)).fold(0.0, f64::max);
+    nodes
+        .iter()
+        .filter(|&&k| norm(k).is_some_and(|d| peak > 0.0 && d >= REACH_FRACTION * peak))
+        .map(|&k| (grid.i.0 + (k % nx) as i64) as f64 * grid.h)
+        .reduce(f64::max)
+}
+
+/// Fig. 12's second claim: at low speed the deformation reaches farther ahead. Reproduced
+/// when the reach along the line at the lowest speed exceeds that at the highest by at least
+/// two grid steps; partly when by less.
+fn reach_row(s: &crate::studies::sensitivity::Sensitivity, ctx: &Ctx) -> Row {
+    let nodes = line_nodes(&s.grid, s.line_y, f64::INFINITY);
+    let mut reaches: Vec<(f64, Option<f64>)> = s
+        .runs
+        .iter()
+        .map(|r| (r.value, reach(&s.grid, r, &nodes)))
+        .collect();
+    reaches.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let text = reaches
+        .iter()
+        .map(|(v, x)| format!("v_c {}: X = {}", short(*v), x.map_or("—".into(), num)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let ends = (
+        reaches.first().and_then(|r| r.1),
+        reaches.last().and_then(|r| r.1),
+    );
+    let (verdict, reason) = match ends {
+        (Some(slow), Some(fast)) if slow - fast >= 2.0 * s.grid.h => {
+            (Verdict::Reproduced, String::new())
+        }
+        (Some(slow), Some(fast)) if slow > fast => (
+            Verdict::Partly,
+            format!(
+                "the reach grows at low speed by {}, under two grid steps",
+                num(slow - fast)
+            ),
+        ),
+        (Some(_), Some(_)) => (
+            Verdict::NotReproduced,
+            "the deformation does not reach farther at the lowest speed than at the highest".into(),
+        ),
+        _ => (
+            Verdict::NotYetRun,
+            "a run has no strain rate on the line".into(),
+        ),
+    };
+    Row {
+        figure: "12".into(),
+        statement: "at low speed the deformation reaches farther ahead of the plough (Fig. 12)"
+            .into(),
+        ours: format!("reach along Y = {}: {text}", num(s.line_y)),
+        how: format!(
+            "the runs of the row above, scene `{}`; reach = the largest X along the line where \
+             |D| is at least {REACH_FRACTION} of the line's largest; the lowest speed's reach \
+             beyond the highest's by two grid steps (2h = {}) reproduced, set before the runs",
+            scene_name(ctx),
+            num(2.0 * s.grid.h)
+        ),
+        verdict,
+        reason,
+    }
+}
+
 /// Runs Fig. 12 (at μ = 0.5, the paper's; the quick set at its base μ).
 pub fn run_vc(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let mu = ctx.lists.mu_fig7_12;
@@ -494,44 +571,45 @@ pub fn run_vc(ctx: &Ctx, dir: &Path) -> anyhow::Result<Vec<Row>> {
     let diffs = (0..3)
         .filter(|&c| s.all.worst(c) > 2.0 * s.floor.worst(c))
         .count();
-    Ok(vec![Row {
-        figure: "12".into(),
-        statement: "strain rates change with ploughing speed (v_c 0.1–10; at low speed the \
-                    deformation reaches farther)"
-            .into(),
-        ours: format!(
-            "v_c = {}, D / v_c: {}; noise floor (μ = {}, D) {}; {} of 3 components above twice \
+    let reach = reach_row(&s.study, ctx);
+    Ok(vec![
+        Row {
+            figure: "12".into(),
+            statement: "strain rates change with ploughing speed (v_c 0.1–10)".into(),
+            ours: format!(
+                "v_c = {}, D / v_c: {}; noise floor (μ = {}, D) {}; {} of 3 components above twice \
              the floor",
-            list(values),
-            s.all.text(),
-            short(mu),
-            s.floor.text(),
-            diffs
-        ),
-        how: format!(
-            "built-in DEM at μ = {}, scene `{}`; D / v_c compared (`studies::sensitivity`); \
+                list(values),
+                s.all.text(),
+                short(mu),
+                s.floor.text(),
+                diffs
+            ),
+            how: format!(
+                "built-in DEM at μ = {}, scene `{}`; D / v_c compared (`studies::sensitivity`); \
              e_rel (4.5) along Y = {}",
-            short(mu),
-            scene_name(ctx),
-            num(s.study.line_y)
-        ),
-        verdict: if diffs > 0 {
-            Verdict::Partly
-        } else {
-            Verdict::NotReproduced
-        },
-        reason: format!(
-            "over v_c = {} D / v_c {}; how far the deformation reaches at low speed is not \
-             measured, and v_c below {} is not in the lists",
-            list(values),
-            if diffs > 0 {
-                "does change beyond the noise floor"
+                short(mu),
+                scene_name(ctx),
+                num(s.study.line_y)
+            ),
+            verdict: if diffs > 0 {
+                Verdict::Partly
             } else {
-                "does not change beyond the noise floor"
+                Verdict::NotReproduced
             },
-            values.first().map_or("—".into(), |v| short(*v))
-        ),
-    }])
+            reason: format!(
+                "over v_c = {} D / v_c {}; v_c below {} is not in the lists",
+                list(values),
+                if diffs > 0 {
+                    "does change beyond the noise floor"
+                } else {
+                    "does not change beyond the noise floor"
+                },
+                values.first().map_or("—".into(), |v| short(*v))
+            ),
+        },
+        reach,
+    ])
 }
 
 /// Runs Fig. 7 (μ = 0.5, v_c = 10, as the paper; the quick set at its base μ).
@@ -658,5 +736,26 @@ mod tests {
         assert!((e.by_norm[2][0] - (0.02f64 / 4.0).sqrt()).abs() < 1e-12);
         assert_eq!(e.worst(0), 0.0);
         assert!((e.worst(2) - (0.005f64).sqrt()).abs() < 1e-12);
+    }
+
+    /// |D| = e^{−X} along a line of 12 nodes from X = −1 (h = 0.5), D_yy and D_xy zero but
+    /// one node without strain rates: the reach is the last node with e^{−X} ≥ 0.1 of the
+    /// peak e^{1}, X ≤ ln 10 − 1 = 1.30, so X = 1.
+    #[test]
+    fn the_reach_is_the_farthest_node_above_a_tenth_of_the_peak() {
+        let grid = Shared {
+            h: 0.5,
+            i: (-2, 9),
+            j: (0, 0),
+        };
+        let xs: Vec<f64> = (-2..=9).map(|i| i as f64 * 0.5).collect();
+        let dxx: Vec<f64> = xs.iter().map(|x| (-x).exp()).collect();
+        let zero = vec![0.0; xs.len()];
+        let mut run = strain(&dxx, &zero, &zero);
+        run.dxx[5] = None;
+        let nodes: Vec<usize> = (0..xs.len()).collect();
+        assert_eq!(reach(&grid, &run, &nodes), Some(1.0));
+        let flat = strain(&zero, &zero, &zero);
+        assert_eq!(reach(&grid, &flat, &nodes), None);
     }
 }
