@@ -375,7 +375,8 @@ fn boundary_row(k: &KineticsResult, dem: &[f64], gravity: f64) -> Option<Row> {
             String::new()
         } else {
             "the bed ahead of the flowing wedge carries the plough's push without flowing \
-             (|D| below β|D|_max): docs/validation/NOTES.md 19–23"
+             (|D| below β|D|_max), and the plough slows it: its momentum flux loads X_b \
+             (docs/validation/NOTES.md 19–26)"
                 .into()
         },
     })
