@@ -945,30 +945,37 @@ impl Shared<'_> {
     /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
     /// moving body touches.
     fn mark_awake(&self, range: Range<usize>, cur: Buf) {
-        let (p, period) = (self.props, self.cfg.period);
         // SAFETY: in this phase each member writes its own bodies' flags; nobody writes cur.
         let l = &*unsafe { self.built.get() }.list;
         let (aux, stir, cur) = unsafe { (cur.aux.all(), cur.stir.all(), cur.dy.all()) };
         let awake = unsafe { self.awake.part(range.clone()) };
         for (i, a) in range.zip(awake) {
-            let me = &cur[i];
-            if !aux[i].asleep {
-                *a = true;
+            *a = !aux[i].asleep || {
+                let own = &l.nbr[l.start[i]..l.start[i + 1]];
+                let others = &l.t_owner[l.t_start[i]..l.t_start[i + 1]];
+                self.stirred(i, own, cur, stir) || self.stirred(i, others, cur, stir)
+            };
+        }
+    }
+
+    /// Whether one of `near` (neighbours of body i) stirs and touches i: the flag first, a
+    /// byte in a small array (a plain loop: as an iterator closure it was not inlined, and a
+    /// sleeping bed spent 45% of its steps here).
+    #[inline(always)]
+    fn stirred(&self, i: usize, near: &[u32], cur: &[Dyn], stir: &[bool]) -> bool {
+        let (r, me) = (&self.props.radius, cur[i].x);
+        for &j in near {
+            let j = j as usize;
+            if !stir[j] {
                 continue;
             }
-            let own = l.nbr[l.start[i]..l.start[i + 1]].iter();
-            let others = l.t_owner[l.t_start[i]..l.t_start[i + 1]].iter();
-            // a neighbour that stirs and touches; the flag first, a byte in a small array
-            *a = own.chain(others).any(|&j| {
-                let j = j as usize;
-                stir[j] && {
-                    let o = &cur[j];
-                    let rs = p.radius[i] + p.radius[j];
-                    let dx = nearest(me.x[0] - o.x[0], period);
-                    dx * dx + (me.x[1] - o.x[1]).powi(2) < rs * rs
-                }
-            });
+            let rs = r[i] + r[j];
+            let dx = nearest(me[0] - cur[j].x[0], self.cfg.period);
+            if dx * dx + (me[1] - cur[j].x[1]).powi(2) < rs * rs {
+                return true;
+            }
         }
+        false
     }
 }
 
