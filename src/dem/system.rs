@@ -553,6 +553,7 @@ impl System {
             wall_xi: Raw::of(&mut self.wall_xi),
             rows: Raw::of(&mut self.rows),
             slots: (0..size).map(|_| Slot::default()).collect(),
+            still: (0..size).map(|_| Slot::default()).collect(),
             busy: (0..PHASES * size).map(|_| Slot::default()).collect(),
             failed: AtomicBool::new(false),
             built: LeaderCell::new(&mut built),
@@ -681,6 +682,9 @@ struct Shared<'a> {
     /// One buffer of rows per member, for list builds.
     rows: Raw<Rows>,
     slots: Vec<Slot>,
+    /// Per member: 1 when every body of its range was still in the last pass (asleep and
+    /// not woken: its state copied unchanged).
+    still: Vec<Slot>,
     /// Per phase and member (`phase * size + rank`): ns spent in that phase since its
     /// range was set.
     busy: Vec<Slot>,
@@ -691,8 +695,11 @@ struct Shared<'a> {
 
 impl Shared<'_> {
     /// Member `m`'s part of passes `passes`; every member takes the same branches (the rebuild
-    /// flag comes from all members' slots after a barrier). Returns the last pass reached
-    /// (the one that failed, if a build did) and the rebuild flag after it.
+    /// and frozen flags come from all members' slots after a barrier). Returns the last pass
+    /// reached (the one that failed, if a build did) and the rebuild flag after it.
+    /// Frozen: every body was still in a pass (asleep, none stirring, none woken: no pair
+    /// computed, each state copied into the other buffer), so each later pass would copy the
+    /// same state again; the remaining passes are skipped (a bed wholly asleep costs nothing).
     fn member<const F: bool, const R: bool, const S: bool>(
         &self,
         m: Member,
@@ -701,7 +708,7 @@ impl Shared<'_> {
         step0: u64,
     ) -> (u64, bool) {
         let half_skin2 = (0.5 * self.cfg.skin).powi(2);
-        let mut last = passes.start;
+        let (mut last, end) = (passes.start, passes.end);
         for k in passes {
             last = k;
             let (cur, nxt) = (
@@ -726,12 +733,17 @@ impl Shared<'_> {
             self.add_busy(FORCES, m, t);
             m.barrier.wait();
             let t = Instant::now();
-            let d2 = self.integrate::<R, S>(range(INTEGRATE), cur, nxt, kick);
+            let (d2, still) = self.integrate::<R, S>(range(INTEGRATE), cur, nxt, kick);
             self.add_busy(INTEGRATE, m, t);
             self.slots[m.rank].0.store(d2.to_bits(), Ordering::Relaxed);
+            self.still[m.rank].0.store(still.into(), Ordering::Relaxed);
             m.barrier.wait();
             let max = self.slots.iter().map(|s| s.0.load(Ordering::Relaxed));
             rebuild = max.map(f64::from_bits).fold(0.0, f64::max) > half_skin2;
+            let still = self.still.iter().all(|s| s.0.load(Ordering::Relaxed) == 1);
+            if S && still && !rebuild {
+                return (end - 1, false);
+            }
         }
         (last, rebuild)
     }
@@ -916,14 +928,15 @@ impl Shared<'_> {
 
     /// Phase B over `range`: each body's reactions from the pairs it does not own (in the
     /// fixed order of the transposed list), then its update into `nxt`. Returns the largest
-    /// squared displacement since the list build.
+    /// squared displacement since the list build, and whether every body was still (asleep
+    /// and not woken).
     fn integrate<const R: bool, const S: bool>(
         &self,
         range: Range<usize>,
         cur: Buf,
         nxt: Buf,
         kick: f64,
-    ) -> f64 {
+    ) -> (f64, bool) {
         // SAFETY: in phase B each member writes its own bodies' nxt and load, and nobody
         // writes cur, awake, near_walls, partial sums or reactions.
         let b = unsafe { self.built.get() };
@@ -933,13 +946,15 @@ impl Shared<'_> {
         let out_aux = unsafe { nxt.aux.part(range.clone()) };
         let out_stir = unsafe { nxt.stir.part(range.clone()) };
         let load = unsafe { self.load.part(range.clone()) };
-        let mut max = 0.0f64;
+        let (mut max, mut all_still) = (0.0f64, S);
         let outs = out.iter_mut().zip(out_aux).zip(out_stir);
         for ((i, ((out, out_aux), out_stir)), load) in range.zip(outs).zip(load) {
-            let d2 = ctx.body::<R, S>(i, (out, out_aux, out_stir), load, partial[i], react);
+            let (d2, still) =
+                ctx.body::<R, S>(i, (out, out_aux, out_stir), load, partial[i], react);
             max = max.max(d2);
+            all_still &= still;
         }
-        max
+        (max, all_still)
     }
 
     /// Which of `range`'s bodies take part in this step: awake ones, and sleeping ones a
@@ -1199,7 +1214,8 @@ impl Pass<'_> {
     }
 
     /// Phase B for body i: its partial sums plus the reactions of the pairs others own, then
-    /// its update; returns its squared displacement since the list build.
+    /// its update; returns its squared displacement since the list build, and whether it was
+    /// still (asleep and not woken: its state copied unchanged).
     #[inline(always)]
     fn body<const R: bool, const S: bool>(
         &self,
@@ -1208,7 +1224,7 @@ impl Pass<'_> {
         load: &mut Load,
         part: Partial,
         react: &[Reaction],
-    ) -> f64 {
+    ) -> (f64, bool) {
         let (me, aux) = (self.cur[i], self.aux[i]);
         if S && aux.asleep {
             if !self.awake[i] {
@@ -1217,7 +1233,7 @@ impl Pass<'_> {
                 *out_stir = false;
                 load.v_now = [0.0; 2];
                 load.w_now = 0.0;
-                return self.displacement2(i, me.x);
+                return (self.displacement2(i, me.x), true);
             }
             load.still = 0;
         }
@@ -1274,11 +1290,86 @@ impl Pass<'_> {
         if S {
             *out_stir = stirs(self.cfg.sleep.as_ref(), p.driven[i], v, asleep);
         }
-        self.displacement2(i, x)
+        (self.displacement2(i, x), false)
     }
 
     fn displacement2(&self, i: usize, x: [f64; 2]) -> f64 {
         let r = self.list.reference[i];
         (x[0] - r[0]).powi(2) + (x[1] - r[1]).powi(2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 40 grains dropped in a box of walls x = 0, x = 2 and y = 0, sleeping on.
+    fn pile() -> System {
+        let wall = |origin, normal| Wall { origin, normal };
+        let cfg = Config {
+            law: ContactLaw::new(1e5, 1e5, 0.3, 0.5),
+            density: 1.0,
+            gravity: [0.0, -1.0],
+            period: None,
+            dt: 2e-4,
+            rotation: false,
+            walls: vec![
+                wall([0.0, 0.0], [1.0, 0.0]),
+                wall([2.0, 0.0], [-1.0, 0.0]),
+                wall([0.0, 0.0], [0.0, 1.0]),
+            ],
+            skin: 0.02,
+            sleep: Some(SleepRule {
+                speed: 0.01,
+                steps: 200,
+            }),
+        };
+        let bodies: Vec<Body> = (0..40)
+            .map(|k| Body {
+                id: k + 1,
+                kind: 1,
+                radius: if k % 3 == 0 { 0.1 } else { 0.08 },
+                pos: [
+                    0.12 + 0.22 * (k % 8) as f64 + 0.01 * (k / 8) as f64,
+                    0.12 + 0.22 * (k / 8) as f64,
+                ],
+                vel: [0.0; 2],
+                driven: false,
+            })
+            .collect();
+        System::new(cfg, &bodies).unwrap()
+    }
+
+    /// What a frame and the force log read of a system, bit for bit.
+    fn state(s: &System) -> Vec<u64> {
+        let mut v = vec![s.step_count()];
+        for i in 0..s.len() {
+            let b = [s.pos(i), s.vel(i), s.force(i), [s.pressure(i), s.omega(i)]];
+            v.extend(b.iter().flatten().map(|x| x.to_bits()));
+            v.push(s.asleep(i).into());
+        }
+        for c in s.contacts() {
+            v.extend([
+                c.i as u64,
+                c.j as u64,
+                c.force[0].to_bits(),
+                c.normal.to_bits(),
+            ]);
+        }
+        v
+    }
+
+    #[test]
+    fn a_bed_wholly_asleep_skips_its_passes_as_if_stepped() {
+        let (mut skipped, mut stepped) = (pile(), pile());
+        skipped.run(30_000).unwrap();
+        for _ in 0..30_000 {
+            stepped.step().unwrap();
+        }
+        assert!(
+            (0..skipped.len()).all(|i| skipped.asleep(i)),
+            "the pile never slept"
+        );
+        assert_eq!(state(&skipped), state(&stepped));
     }
 }
