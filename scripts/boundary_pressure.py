@@ -57,15 +57,22 @@ def solve(espm_post, run, out, args):
         return json.load(f)
 
 
-def boundary_ratios(out):
-    """Per row with a run of >= 3 nodes in 0 <= Y <= 8: (X_b, dem/litho at X_b, reach)."""
+def runs_of(out):
+    """X, p, dem_pressure of OUT/fields.h5, and each row 0 <= Y <= 8 with an integrated run:
+    (iy, the run's node indices)."""
     with h5py.File(os.path.join(out, "fields.h5")) as f:
         x, y = f["X"][:], f["Y"][:]
         p, dem = f["pressure"][:], f["dem_pressure"][:]
         run = f["masks/integrated"][:].astype(bool)
+    rows = [(iy, np.where(run[iy])[0]) for iy in np.where((y >= 0) & (y <= 8))[0]]
+    return x, p, dem, rows
+
+
+def boundary_ratios(out):
+    """Per row with a run of >= 3 nodes in 0 <= Y <= 8: (X_b, dem/litho at X_b, reach)."""
+    x, p, dem, runs = runs_of(out)
     rows = []
-    for iy in np.where((y >= 0) & (y <= 8))[0]:
-        nodes = np.where(run[iy])[0]
+    for iy, nodes in runs:
         if len(nodes) < 3:
             continue
         b = nodes.max()
@@ -78,31 +85,17 @@ def boundary_ratios(out):
 
 def start_ratios(out):
     """ESPM's p(X_b) over the DEM's continuum pressure there, per row as in boundary_ratios."""
-    with h5py.File(os.path.join(out, "fields.h5")) as f:
-        y = f["Y"][:]
-        p, dem = f["pressure"][:], f["dem_pressure"][:]
-        run = f["masks/integrated"][:].astype(bool)
-    ratios = []
-    for iy in np.where((y >= 0) & (y <= 8))[0]:
-        nodes = np.where(run[iy])[0]
-        if len(nodes) >= 3:
-            ratios.append(p[iy, nodes.max()] / dem[iy, nodes.max()])
+    _, p, dem, runs = runs_of(out)
+    ratios = [p[iy, n.max()] / dem[iy, n.max()] for iy, n in runs if len(n) >= 3]
     return f"{statistics.median(ratios):.2f} ({min(ratios):.2f}–{max(ratios):.2f})"
 
 
 def inside_error(out):
     """Median |p / dem_pressure - 1| over the integrated runs' nodes of the rows 0 <= Y <= 8,
     the face's own node and X_b left out (the one partly blade, the other set by the rule)."""
-    with h5py.File(os.path.join(out, "fields.h5")) as f:
-        y = f["Y"][:]
-        p, dem = f["pressure"][:], f["dem_pressure"][:]
-        run = f["masks/integrated"][:].astype(bool)
-    err = []
-    for iy in np.where((y >= 0) & (y <= 8))[0]:
-        nodes = np.where(run[iy])[0]
-        for i in nodes[1:-1]:
-            if np.isfinite(dem[iy, i]) and dem[iy, i] > 0:
-                err.append(abs(p[iy, i] / dem[iy, i] - 1.0))
+    _, p, dem, runs = runs_of(out)
+    err = [abs(p[iy, i] / dem[iy, i] - 1.0) for iy, nodes in runs for i in nodes[1:-1]
+           if np.isfinite(dem[iy, i]) and dem[iy, i] > 0]
     return statistics.median(err)
 
 
