@@ -149,7 +149,7 @@ fn strain_study(
 
 /// The line's nodes on the shared grid: row Y ≈ `line_y`, X ≤ `x_max`.
 fn line_nodes(grid: &Shared, line_y: f64, x_max: f64) -> Vec<usize> {
-    let nx = (grid.i.1 - grid.i.0 + 1) as usize;
+    let nx = grid.nx();
     let j = ((line_y / grid.h).round() as i64).clamp(grid.j.0, grid.j.1);
     (0..nx)
         .filter(|&ix| (grid.i.0 + ix as i64) as f64 * grid.h <= x_max)
@@ -492,7 +492,7 @@ const REACH_FRACTION: f64 = 0.1;
 /// How far ahead the deformation reaches along the line `nodes` (ordered by X): the largest X
 /// where |D| = √(D_xx² + D_yy² + 2D_xy²) is at least [`REACH_FRACTION`] of the line's largest.
 fn reach(grid: &Shared, run: &RunStrain, nodes: &[usize]) -> Option<f64> {
-    let nx = (grid.i.1 - grid.i.0 + 1) as usize;
+    let nx = grid.nx();
     let norm = |k: usize| -> Option<f64> {
         let (xx, yy, xy) = (run.dxx[k]?, run.dyy[k]?, run.dxy[k]?);
         Some((xx * xx + yy * yy + 2.0 * xy * xy).sqrt())
@@ -666,7 +666,7 @@ fn profiles(
     nodes: &[usize],
     line_y: f64,
 ) -> anyhow::Result<()> {
-    let nx = (grid.i.1 - grid.i.0 + 1) as usize;
+    let nx = grid.nx();
     let x = |k: usize| (grid.i.0 + (k % nx) as i64) as f64 * grid.h;
     let comp = |r: &RunStrain, c: usize| [&r.dxx, &r.dyy, &r.dxy][c].clone();
     let mut t = Table::new(&[

@@ -121,7 +121,8 @@ pub struct Shared {
 }
 
 impl Shared {
-    fn nx(&self) -> usize {
+    /// The number of columns.
+    pub fn nx(&self) -> usize {
         (self.i.1 - self.i.0 + 1).max(0) as usize
     }
     fn ny(&self) -> usize {
