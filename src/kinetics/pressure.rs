@@ -83,7 +83,7 @@ pub struct PressureSetup<'a> {
     /// Each run's starting value p(X_b).
     pub boundary: Boundary<'a>,
     /// Option `inertial-boundary` (docs/METHOD.md §4.10): each run's p(X_b) gains the
-    /// momentum flux of the bed ahead, [`inflow`]; not with [`Boundary::Dem`], which holds it.
+    /// momentum flux of the bed ahead, ρ∫ a_x dX from X_b to the bed's end; not with [`Boundary::Dem`], which holds it.
     pub inflow: bool,
 }
 
