@@ -85,6 +85,12 @@ pub enum Method {
     #[serde(rename = "rough-inertial")]
     #[value(name = "rough-inertial")]
     RoughInertial,
+    /// `rough-inertial` with each run started at the rheology's passive limit instead of the
+    /// local overburden, the face's own node too where the flow there is that node alone
+    /// (docs/METHOD.md §4.10): [`Method::ROUGH_PASSIVE`].
+    #[serde(rename = "rough-passive")]
+    #[value(name = "rough-passive")]
+    RoughPassive,
 }
 
 impl Method {
@@ -134,6 +140,15 @@ impl Method {
         MethodOption::InertialBoundary,
     ];
 
+    /// The options of the preset `rough-passive`: `rough-face`'s, p(X_b) at the passive limit
+    /// p (1 − k/√2) = ρg(Y_s − Y), raised by the bed's momentum flux.
+    pub const ROUGH_PASSIVE: &'static [MethodOption] = &[
+        MethodOption::NoSlipFace,
+        MethodOption::RoughFace,
+        MethodOption::PassiveBoundary,
+        MethodOption::InertialBoundary,
+    ];
+
     /// The name written in `forces.json` `settings.method` and accepted by `--method`.
     pub fn name(self) -> &'static str {
         match self {
@@ -145,6 +160,7 @@ impl Method {
             Method::CoulombOverburden => "coulomb-overburden",
             Method::CoulombInertial => "coulomb-inertial",
             Method::RoughInertial => "rough-inertial",
+            Method::RoughPassive => "rough-passive",
         }
     }
 
@@ -159,6 +175,7 @@ impl Method {
             Method::CoulombOverburden => Method::COULOMB_OVERBURDEN,
             Method::CoulombInertial => Method::COULOMB_INERTIAL,
             Method::RoughInertial => Method::ROUGH_INERTIAL,
+            Method::RoughPassive => Method::ROUGH_PASSIVE,
         }
     }
 }
@@ -205,6 +222,11 @@ pub enum MethodOption {
     /// stress (5.1) there carries the overburden, p (1 − k D̂_yy) = ρg(Y_s − Y), instead of
     /// p = ρg(Y_s − Y), with which σ_yy jumps at the yield boundary.
     OverburdenBoundary,
+    /// Each flowing run's p(X_b), and the face node's where the run is that node alone, at the
+    /// rheology's passive (Rankine) limit, p (1 − k/√2) = ρg(Y_s − Y): the rigid bed the plough
+    /// pushes ahead of the flow is at incipient failure, not at rest. Takes precedence over
+    /// `overburden-boundary`; `dem-boundary` over both.
+    PassiveBoundary,
     /// Each flowing run's p(X_b) raised by the momentum the bed ahead gives up as the plough
     /// slows it, ρ ∫_{X_b}^{X_e} a_x dX along the row (the x-balance (5.4) with isotropic
     /// stress ahead of the flow): the rigid region is not static but decelerating.
@@ -225,6 +247,7 @@ impl MethodOption {
             MethodOption::RoughFace => "rough-face",
             MethodOption::DemBoundary => "dem-boundary",
             MethodOption::OverburdenBoundary => "overburden-boundary",
+            MethodOption::PassiveBoundary => "passive-boundary",
             MethodOption::InertialBoundary => "inertial-boundary",
         }
     }

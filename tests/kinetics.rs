@@ -1127,6 +1127,49 @@ fn the_overburden_boundary_carries_the_column_above_x_b() {
     assert!(res.force.per_width.f_n != paper.force.per_width.f_n);
 }
 
+/// `passive-boundary` starts every run, a run of one node (the face's) included, at the
+/// rheology's passive limit, p (1 − k/√2) = ρg(H − Y), whatever D̂ is there; it takes
+/// precedence over `overburden-boundary`.
+#[test]
+fn the_passive_boundary_starts_every_run_at_the_rankine_limit() {
+    let case = Case::new();
+    let kin = case.kinematics();
+    let mut s = scene(case.alpha, case.phi, case.beta, Some(1.0));
+    s.espm.options = vec![
+        MethodOption::OverburdenBoundary,
+        MethodOption::PassiveBoundary,
+    ];
+    let res = run_flat(&kin, &s, 10.0).unwrap();
+    let carry = 1.0 - res.k / std::f64::consts::SQRT_2;
+    assert!((0.4..0.8).contains(&carry), "1 - k/√2 = {carry}");
+    let g = res.grid;
+    let mut starts = 0;
+    for iy in 0..g.ny {
+        let Some(k) = (0..g.nx)
+            .map(|ix| g.index(ix, iy))
+            .rfind(|&k| res.integrated[k])
+        else {
+            continue;
+        };
+        let litho = 10.0 - g.y(iy);
+        assert!(
+            (res.pressure[k] * carry - litho).abs() <= 1e-12 * litho.max(1.0),
+            "Y = {}: p(X_b) = {}, lithostatic {litho}",
+            g.y(iy),
+            res.pressure[k]
+        );
+        starts += 1;
+    }
+    let (ends, _) = run_ends(&res);
+    assert!(ends.len() >= 5 && starts >= ends.len(), "{starts} starts");
+    s.espm.options = vec![MethodOption::OverburdenBoundary];
+    let overburden = run_flat(&kin, &s, 10.0).unwrap();
+    assert!(
+        ends.iter()
+            .any(|&k| rel(overburden.pressure[k], res.pressure[k]) > 0.01)
+    );
+}
+
 /// `dem-boundary` starts each run of two nodes or more at the DEM's continuum pressure, the
 /// solid fraction times the grains' mean p_i (5.7); a run of one node (the face's) keeps
 /// lithostatic; without the DEM's pressure the option is refused.

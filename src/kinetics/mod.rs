@@ -394,7 +394,9 @@ fn boundary_rule<'a>(
             .map(pressure::Boundary::Dem)
             .ok_or(KineticsError::NoDemPressure);
     }
-    Ok(if scene.espm.uses(MethodOption::OverburdenBoundary) {
+    Ok(if scene.espm.uses(MethodOption::PassiveBoundary) {
+        pressure::Boundary::Passive
+    } else if scene.espm.uses(MethodOption::OverburdenBoundary) {
         pressure::Boundary::Overburden
     } else {
         pressure::Boundary::Lithostatic

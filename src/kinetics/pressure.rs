@@ -97,6 +97,12 @@ pub enum Boundary<'a> {
     /// carries the overburden, p (1 − k D̂_yy) = ρg(Y_s − Y). In a passive wedge
     /// (D̂_yy = 1/√2) that is 1/(1 − k/√2) times lithostatic, 1.93 at φ = 21.5°.
     Overburden,
+    /// Option `passive-boundary`: the rigid region ahead of the flow at the rheology's passive
+    /// (Rankine) limit, its vertical stress the overburden and the horizontal the major
+    /// principal stress: p (1 − k/√2) = ρg(Y_s − Y), 1.93 times lithostatic at φ = 21.5°.
+    /// Unlike the other rules it also starts a run of one node: the face's node, with the
+    /// rigid region (a stagnant wedge on the face) beyond it.
+    Passive,
     /// Option `dem-boundary`: this field, the DEM's pressure (5.7) as a continuum stress, where
     /// it is finite and positive (a diagnostic: it takes the DEM's forces).
     Dem(&'a [f64]),
@@ -266,17 +272,22 @@ fn set_boundary(
                 let carry = 1.0 - setup.k * kin.dyy[k] / kin.dnorm[k];
                 (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
             }
+            Boundary::Passive => {
+                let carry = 1.0 - setup.k / std::f64::consts::SQRT_2;
+                (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
+            }
         }
     };
+    let passive = matches!(setup.boundary, Boundary::Passive);
     let inflow_on = setup.inflow && !matches!(setup.boundary, Boundary::Dem(_));
     let (mut kept, mut cut) = (Vec::new(), Vec::new());
-    for r in runs.iter().filter(|r| r.last > r.first) {
+    for r in runs.iter().filter(|r| r.last > r.first || passive) {
         let k = g.index(r.last, r.iy);
         match value(k, p[k]) {
             Some(b) => p[k] = b,
             None => kept.push(g.y(r.iy).to_string()),
         }
-        if inflow_on {
+        if inflow_on && r.last > r.first {
             let flux = inflow(kin, setup, *r);
             p[k] += flux.pressure;
             if flux.cut {
@@ -288,6 +299,7 @@ fn set_boundary(
     if !kept.is_empty() {
         let rule = match setup.boundary {
             Boundary::Dem(_) => "dem-boundary: the DEM's pressure is missing",
+            Boundary::Passive => "passive-boundary: 1 - k/√2 < 0.1 (φ near 42°?)",
             _ => "overburden-boundary: 1 - k D̂_yy < 0.1 (φ near 42°?)",
         };
         warnings.push(format!(

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""The face's normal force by height: ESPM against the direct DEM, row by row and in three
+bands (a run of two nodes or more from the face; the face's node alone, the bed beyond it
+rigid; the surcharge rows above H_bed, never integrated).
+
+Usage: face_by_height.py OUT DUMPDIR FROM_STEP TO_STEP [EVERY]
+OUT is an `espm-post` output directory (fields.h5, forces.json); DUMPDIR the run's dumps with
+their contact lists (the built-in DEM's contacts.STEP.txt). ESPM: σ·n̂ at the first valid node
+ahead of the face in each row Y ≥ 0, per unit height (÷ sin α). DEM: the front's contact
+forces (as `sides_by_height.py`: n̂·(x_grain − x_disc) > 0) binned by the grain's height over
+the tip's centre in rows of h, per frame and per unit height, over every EVERY-th frame with
+its step in [FROM_STEP, TO_STEP]. Prints each row and each band's F_N and their ratio."""
+import glob, json, math, os, sys
+import h5py
+import numpy as np
+
+out, d, lo, hi = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+every = int(sys.argv[5]) if len(sys.argv) > 5 else 1
+settings = json.load(open(f"{out}/forces.json"))["settings"]
+a = math.radians(settings["alpha_deg"])
+n = np.array([math.sin(a), math.cos(a)])
+f = h5py.File(f"{out}/fields.h5")
+h, x0, y0 = f.attrs["h"], f.attrs["X0"], f.attrs["Y0"]
+sxx, sxy, syy = (f[k][()] for k in ("sxx", "sxy", "syy"))
+valid = f["masks/valid"][()].astype(bool)
+integrated = f["masks/integrated"][()].astype(bool)
+ny, nx = sxx.shape
+
+dump = next(q for q in (f"{d}/dump.{lo}.txt", f"{d}/plough.{lo}.txt") if os.path.exists(q))
+lines = open(dump).read().split("\n")
+names = lines[8].split()[2:]
+atoms = [dict(zip(names, map(float, l.split()))) for l in lines[9:] if l.strip()]
+y_tip = min(r["y"] for r in atoms if r["type"] == 2)
+plough = {int(r["id"]) for r in atoms if r["type"] == 2}
+dem, frames = {}, 0
+paths = sorted(glob.glob(f"{d}/contacts.*.txt"), key=lambda p: int(p.split(".")[-2]))
+for path in [p for p in paths if lo <= int(p.split(".")[-2]) <= hi][::every]:
+    frames += 1
+    for l in open(path).read().split("\n")[9:]:
+        v = l.split()
+        if not v or (int(v[6]) in plough) == (int(v[7]) in plough):
+            continue
+        v = list(map(float, v))
+        first = int(v[6]) in plough
+        disc, grain, sign = (v[0:2], v[3:5], 1) if first else (v[3:5], v[0:2], -1)
+        if n @ (np.array(grain) - np.array(disc)) <= 0:
+            continue
+        row = int(math.floor((grain[1] - y_tip) / h + 0.5))
+        dem[row] = dem.get(row, 0.0) + sign * (n @ np.array(v[9:11]))
+
+print(f"{frames} frames; the tip's centre at y = {y_tip}; H_bed = {settings['h_bed']:.2f}")
+print("    Y  ESPM F_N/dY  DEM F_N/dY  band")
+bands = {}
+for iy in range(ny):
+    y = y0 + iy * h
+    if y < -1e-9:
+        continue
+    d_row = -dem.get(int(round(y / h)), 0.0) / max(frames, 1) / h
+    x_face = -y / math.tan(a)
+    ix = next((i for i in range(nx) if x0 + i * h > x_face + 1e-9 and valid[iy, i]
+               and np.isfinite(sxx[iy, i])), None)
+    if ix is None:
+        if d_row:
+            print(f"{y:5.1f}  {'—':>11} {d_row:11.1f}  no ESPM node")
+        continue
+    s = np.array([[sxx[iy, ix], sxy[iy, ix]], [sxy[iy, ix], syy[iy, ix]]])
+    e_row = (n @ (s @ n)) / math.sin(a) * -1.0
+    band = ("surcharge (Y > H_bed)" if y > settings["h_bed"] else
+            "run from the face" if integrated[iy].sum() >= 2 else "face node alone")
+    b = bands.setdefault(band, [0.0, 0.0])
+    b[0] += e_row * h
+    b[1] += d_row * h
+    print(f"{y:5.1f} {e_row:11.1f} {d_row:11.1f}  {band}")
+for band, (e, dm) in bands.items():
+    print(f"band {band}: ESPM F_N {e:.1f}, DEM {dm:.1f}, ratio {e / dm:.2f}")
+tot = np.sum(list(bands.values()), axis=0)
+print(f"all rows Y >= 0: ESPM F_N {tot[0]:.1f}, DEM {tot[1]:.1f}, ratio {tot[0] / tot[1]:.2f}")
