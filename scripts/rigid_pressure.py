@@ -2,7 +2,7 @@
 """The DEM's pressure (5.7, dem_pressure) over lithostatic rho g (Y_s - Y) in the rigid bed
 ahead of the flow: valid bed nodes not integrated, 0 <= Y <= H_bed, X0 <= X <= X1 (ahead of
 the face), Y_s - Y >= 1; median and quartiles; beside it the rheology's passive limit
-1/(1 - k/sqrt2). Usage: rigid_ratio.py X0 X1 OUTDIR... (each an espm-post output)"""
+1/(1 - k/sqrt2). Usage: rigid_pressure.py X0 X1 OUTDIR... (each an espm-post output)"""
 import json, math, sys, h5py, numpy as np
 x0, x1 = float(sys.argv[1]), float(sys.argv[2])
 print("| run | DEM p / lithostatic, rigid bed, median (quartiles) | nodes | passive limit 1/(1 − k/√2) |")
