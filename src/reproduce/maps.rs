@@ -375,8 +375,9 @@ fn boundary_row(k: &KineticsResult, dem: &[f64], gravity: f64) -> Option<Row> {
             String::new()
         } else {
             "the bed ahead of the flowing wedge carries the plough's push without flowing \
-             (|D| below β|D|_max), and the plough slows it: its momentum flux loads X_b \
-             (docs/validation/NOTES.md 19–26)"
+             (|D| below β|D|_max): at low speed it sits at the rheology's passive limit, \
+             p (1 − k/√2) = ρg(Y_s − Y), and the plough slows it, whose momentum flux loads \
+             X_b at speed (docs/validation/NOTES.md 19–29)"
                 .into()
         },
     })
