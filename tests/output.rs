@@ -449,9 +449,8 @@ fn fields_vti_holds_v_as_a_vector_and_sigma_as_a_tensor() {
     let names: Vec<&str> = vti.arrays.iter().map(|a| a.0.as_str()).collect();
     assert_eq!(
         names,
-        [
-            "Dxx", "pressure", "vx", "vy", "sxx", "sxy", "syy", "V", "sigma", "valid", "ahead"
-        ]
+        ["Dxx", "pressure", "V", "sigma", "valid", "ahead"],
+        "the components of V and sigma are written only in them"
     );
     assert!(
         vti.point_data
@@ -464,17 +463,18 @@ fn fields_vti_holds_v_as_a_vector_and_sigma_as_a_tensor() {
     assert_eq!((ty.as_str(), *components), ("Float64", 3));
     let v = floats(bytes);
     let (_, _, components, bytes) = array("sigma");
-    assert_eq!(*components, 9);
+    assert_eq!(*components, 6);
     let sigma = floats(bytes);
     let field = |name: &str| set.written_values(set.field(name).unwrap());
     let (vx, vy) = (field("vx"), field("vy"));
     let (sxx, sxy, syy) = (field("sxx"), field("sxy"), field("syy"));
     let valid = &set.mask("valid").unwrap().valid;
     for k in 0..grid().len() {
-        let (vk, sk) = (&v[3 * k..3 * k + 3], &sigma[9 * k..9 * k + 9]);
+        let (vk, sk) = (&v[3 * k..3 * k + 3], &sigma[6 * k..6 * k + 6]);
         if valid[k] {
             assert_eq!(vk, [vx[k], vy[k], 0.0], "V at node {k}");
-            let want = [sxx[k], sxy[k], 0.0, sxy[k], syy[k], 0.0, 0.0, 0.0, 0.0];
+            // VTK's symmetric order: xx, yy, zz, xy, yz, xz.
+            let want = [sxx[k], syy[k], 0.0, sxy[k], 0.0, 0.0];
             assert_eq!(sk, want, "sigma at node {k}");
         } else {
             assert!(
@@ -497,18 +497,24 @@ fn paraview_reads_the_vector_and_the_tensor_and_glyphs_v() {
     write_vti(&composite_set(), &path).unwrap();
     let script = r#"
 import sys
-from paraview.simple import XMLImageDataReader, Glyph
+from paraview.simple import Calculator, XMLImageDataReader, Glyph
 from paraview import servermanager as sm
 r = XMLImageDataReader(FileName=[sys.argv[1]])
 im = sm.Fetch(r)
 pd = im.GetPointData()
 v, s = pd.GetVectors(), pd.GetTensors()
 print(v.GetName(), v.GetNumberOfComponents(), s.GetName(), s.GetNumberOfComponents())
-print(*v.GetTuple3(18), *s.GetTuple9(18))
+print(*v.GetTuple3(18), *s.GetTuple6(18))
 g = Glyph(Input=r, GlyphType="Arrow", OrientationArray=["POINTS", "V"],
           ScaleArray=["POINTS", "No scale array"], GlyphMode="All Points")
 g.UpdatePipeline()
 print(sm.Fetch(g).GetNumberOfPoints() > 0)
+for name in ["V", "sigma"]:
+    a = r.PointData[name]
+    print(name, *[a.GetComponentName(c) for c in range(a.GetNumberOfComponents())])
+c = Calculator(Input=r, Function="V_X + sigma_XY")
+c.UpdatePipeline()
+print(sm.Fetch(c).GetPointData().GetArray("Result").GetTuple1(18))
 "#;
     let out = Command::new("pvpython")
         .args(["--force-offscreen-rendering", "-c", script])
@@ -520,25 +526,24 @@ print(sm.Fetch(g).GetNumberOfPoints() > 0)
     assert!(!stderr.contains("ERROR"), "{stderr}");
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[0], "V 3 sigma 9");
+    assert_eq!(
+        lines[0], "V 3 sigma 6",
+        "a 6-component array is read as a tensor"
+    );
     let n = 19.0;
-    let want = [
-        n,
-        -2.0 * n,
-        0.0,
-        3.0 * n,
-        0.5 * n,
-        0.0,
-        0.5 * n,
-        -4.0 * n,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-    ];
+    // V (x, y, 0), then sigma in VTK's symmetric order (xx, yy, zz, xy, yz, xz).
+    let want = [n, -2.0 * n, 0.0, 3.0 * n, -4.0 * n, 0.0, 0.5 * n, 0.0, 0.0];
     let want: Vec<String> = want.iter().map(|x| format!("{x:?}")).collect();
     assert_eq!(lines[1], want.join(" "));
     assert_eq!(lines[2], "True", "Glyph made arrows from V");
+    // The components a user colours by, or names in the Calculator (V_X, sigma_XY).
+    assert_eq!(lines[3], "V X Y Z");
+    assert_eq!(lines[4], "sigma XX YY ZZ XY YZ XZ");
+    assert_eq!(
+        lines[5],
+        format!("{:?}", n + 0.5 * n),
+        "V_X + sigma_XY at node 18"
+    );
 }
 
 #[test]
@@ -802,10 +807,26 @@ fn vtp_array(text: &str, name: &str) -> Vec<f64> {
         .collect()
 }
 
+/// Where `fields.vti` holds the fields that make up its vectors and tensors: the array, its
+/// components and the component (VTK's symmetric order xx, yy, zz, xy, yz, xz for a tensor).
+const IN_COMPOSITES: [(&str, &str, usize, usize); 10] = [
+    ("vx", "V", 3, 0),
+    ("vy", "V", 3, 1),
+    ("ax", "a", 3, 0),
+    ("ay", "a", 3, 1),
+    ("Dxx", "D", 6, 0),
+    ("Dyy", "D", 6, 1),
+    ("Dxy", "D", 6, 3),
+    ("sxx", "sigma", 6, 0),
+    ("syy", "sigma", 6, 1),
+    ("sxy", "sigma", 6, 3),
+];
+
 /// A run on the LIGGGHTS fixture writes one set of masked fields to both files: every field of
-/// `fields.vti` equals `fields.h5`'s bit for bit, p and σ are NaN exactly off `bed` (no 0
-/// above the free surface), `V` and `sigma` are the vector and tensor of their components, and
-/// `geometry.vtp` holds the face and a free surface above every `bed` node.
+/// `fields.h5` is in `fields.vti` bit for bit, once (as its own array, or as its component of
+/// `V`, `a`, `D` or `sigma`, whose out-of-plane components are 0 or NaN), p and σ are NaN
+/// exactly off `bed` (no 0 above the free surface), and `geometry.vtp` holds the face and a
+/// free surface above every `bed` node.
 #[test]
 fn a_run_writes_the_same_masked_fields_to_h5_and_vti_and_its_geometry() {
     let _serial = serial();
@@ -821,7 +842,32 @@ fn a_run_writes_the_same_masked_fields_to_h5_and_vti_and_its_geometry() {
         a.unwrap_or_else(|| panic!("no {name} in fields.vti"))
     };
     for f in &set.fields {
-        assert_bits(&floats(&array(&f.name).3), &f.values, &f.name);
+        let values = match IN_COMPOSITES.iter().find(|c| c.0 == f.name) {
+            Some(&(_, composite, n, c)) => {
+                let a = array(composite);
+                assert_eq!(a.2, n, "{composite}'s components");
+                floats(&a.3).chunks(n).map(|node| node[c]).collect()
+            }
+            None => floats(&array(&f.name).3),
+        };
+        assert_bits(&values, &f.values, &f.name);
+    }
+    let names: Vec<&str> = vti.arrays.iter().map(|a| a.0.as_str()).collect();
+    for (name, ..) in IN_COMPOSITES {
+        assert!(!names.contains(&name), "{name} is written twice: {names:?}");
+    }
+    for (composite, out_of_plane) in [("V", &[2][..]), ("D", &[2, 4, 5]), ("sigma", &[2, 4, 5])] {
+        let a = array(composite);
+        for (k, node) in floats(&a.3).chunks(a.2).enumerate() {
+            let masked = node[0].is_nan();
+            for &c in out_of_plane {
+                assert!(
+                    node[c] == 0.0 || (masked && node[c].is_nan()),
+                    "{composite} component {c} at node {k}: {}",
+                    node[c]
+                );
+            }
+        }
     }
     let bed = &set.mask("bed").unwrap().valid;
     let bytes: Vec<u8> = bed.iter().map(|&b| u8::from(b)).collect();
@@ -832,23 +878,6 @@ fn a_run_writes_the_same_masked_fields_to_h5_and_vti_and_its_geometry() {
     }
     let zeros = p.iter().filter(|&&v| v == 0.0).count();
     assert_eq!(zeros, 0, "p = 0 is written at {zeros} nodes");
-    let sigma = floats(&array("sigma").3);
-    let sxy = &set.field("sxy").unwrap().values;
-    let v = floats(&array("V").3);
-    let vy = &set.field("vy").unwrap().values;
-    for k in 0..set.grid.len() {
-        assert_eq!(
-            sigma[9 * k + 1].to_bits(),
-            sxy[k].to_bits(),
-            "sigma_xy at {k}"
-        );
-        assert_eq!(
-            sigma[9 * k + 3].to_bits(),
-            sxy[k].to_bits(),
-            "sigma_yx at {k}"
-        );
-        assert_eq!(v[3 * k + 1].to_bits(), vy[k].to_bits(), "V_y at {k}");
-    }
     check_geometry(
         &std::fs::read_to_string(out.join("geometry.vtp")).unwrap(),
         &set,

@@ -2,23 +2,26 @@
 //!
 //! One piece with `WholeExtent = "0 nx−1 0 ny−1 0 0"`, `Origin = "X0 Y0 0"` (node (0, 0)) and
 //! `Spacing = "h h h"`; VTK's point order (X fastest) is the fields' row-major order. Every
-//! field is a `Float64` point array, NaN outside its mask (ParaView shows NaN in its "NaN
-//! colour" and thresholds ignore it); then every vector ([`super::CompositeKind::Vector`], e.g.
-//! `V`) a 3-component `Float64` array (x, y, 0), and every tensor (e.g. `D`, `sigma`) a
-//! 9-component one in VTK's order (xx, xy, xz, yx, yy, yz, zx, zy, zz): the tensor of the
-//! plane, symmetric, its out-of-plane components 0 (for σ that is not a plane-strain σ_zz); a
-//! node outside the components' mask is NaN in every component. The first field, vector and
-//! tensor are `PointData`'s active `Scalars`, `Vectors` and `Tensors` (ParaView's Glyph
-//! orients by the active vectors). Last, every mask is a `UInt8` point array (1 valid, 0 not),
-//! e.g. `valid`. The arrays are `format="appended"`: after the XML, `<AppendedData
-//! encoding="raw">`, an underscore, then per array a UInt64 little-endian byte count and the
-//! little-endian values, each array's `offset` counted from the byte after the underscore
-//! (`header_type="UInt64"`, `byte_order="LittleEndian"`). This is what ParaView's own writer
-//! puts out by default; raw binary keeps NaN exact and is a quarter smaller than base64.
-//! Settings are not written here (they are in `fields.h5`). The file obeys the writing rules
-//! of [`crate::output`].
+//! field that is no component of a vector or tensor is a `Float64` point array, NaN outside
+//! its mask (ParaView shows NaN in its "NaN colour" and thresholds ignore it); then every
+//! vector ([`super::CompositeKind::Vector`], e.g. `V`) a 3-component `Float64` array (x, y, 0),
+//! and every tensor (e.g. `D`, `sigma`) a 6-component one in VTK's order of a symmetric
+//! tensor (xx, yy, zz, xy, yz, xz), which ParaView reads as a tensor and whose components it
+//! names `XX` … `XZ`: the tensor of the plane, its out-of-plane components 0 (for σ that is
+//! not a plane-strain σ_zz); a node outside the components' mask is NaN in every component.
+//! A field that makes up a vector or tensor is written only there, once (`vx` is `V`'s X,
+//! `sxy` is `sigma`'s XY); `fields.h5` holds every field as its own dataset. The first
+//! scalar field, vector and tensor are `PointData`'s active `Scalars`, `Vectors` and
+//! `Tensors` (ParaView's Glyph orients by the active vectors). Last, every mask is a `UInt8`
+//! point array (1 valid, 0 not), e.g. `valid`. The arrays are `format="appended"`: after the
+//! XML, `<AppendedData encoding="raw">`, an underscore, then per array a UInt64
+//! little-endian byte count and the little-endian values, each array's `offset` counted from
+//! the byte after the underscore (`header_type="UInt64"`, `byte_order="LittleEndian"`). This
+//! is what ParaView's own writer puts out by default; raw binary keeps NaN exact and is a
+//! quarter smaller than base64. Settings are not written here (they are in `fields.h5`). The
+//! file obeys the writing rules of [`crate::output`].
 
-use super::{Composite, CompositeKind, FieldSet, OutputError};
+use super::{Composite, CompositeKind, Field, FieldSet, OutputError};
 use rayon::prelude::*;
 use std::fmt::Write;
 use std::path::Path;
@@ -62,8 +65,8 @@ fn appended_blocks(set: &FieldSet) -> Vec<Block<'_>> {
             values.iter().flat_map(|v| v.to_le_bytes()),
         ),
     };
-    let fields = set
-        .fields
+    let scalars = scalar_fields(set);
+    let fields = scalars
         .par_iter()
         .map(|f| floats(f.name.as_str(), 1, set.written_values(f)));
     let composites = set.composites.par_iter().map(|c| {
@@ -79,7 +82,17 @@ fn appended_blocks(set: &FieldSet) -> Vec<Block<'_>> {
     fields.chain(composites).chain(masks).collect()
 }
 
-/// The VTK components of composite `c` (3 for a vector, 9 for a tensor) and their values,
+/// The fields written as scalar arrays: those that are no component of a vector or tensor.
+fn scalar_fields(set: &FieldSet) -> Vec<&Field> {
+    let component = |f: &Field| {
+        set.composites
+            .iter()
+            .any(|c| c.components.contains(&f.name))
+    };
+    set.fields.iter().filter(|f| !component(f)).collect()
+}
+
+/// The VTK components of composite `c` (3 for a vector, 6 for a symmetric tensor) and their values,
 /// point by point: its components' written values in place, 0 out of the plane, every
 /// component NaN where the components' mask is false. `c` is checked ([`FieldSet::check`]).
 fn composite_values(set: &FieldSet, c: &Composite) -> (usize, Vec<f64>) {
@@ -91,17 +104,8 @@ fn composite_values(set: &FieldSet, c: &Composite) -> (usize, Vec<f64>) {
     // Where each VTK component comes from: a part, or None for 0.
     let layout: &[Option<usize>] = match c.kind {
         CompositeKind::Vector => &[Some(0), Some(1), None],
-        CompositeKind::Tensor => &[
-            Some(0),
-            Some(1),
-            None,
-            Some(1),
-            Some(2),
-            None,
-            None,
-            None,
-            None,
-        ],
+        // xx, yy, zz, xy, yz, xz: VTK's order of a symmetric tensor's six components.
+        CompositeKind::Tensor => &[Some(0), Some(2), None, Some(1), None, None],
     };
     let mut values = Vec::with_capacity(layout.len() * set.grid.len());
     for (k, first) in parts[0].iter().enumerate() {
@@ -160,7 +164,8 @@ fn xml_head(set: &FieldSet, blocks: &[Block]) -> String {
     s
 }
 
-/// `PointData`'s attributes naming the active scalars, vectors and tensors (the first of each).
+/// `PointData`'s attributes naming the active scalars, vectors and tensors (the first of each
+/// written).
 fn active_arrays(set: &FieldSet) -> String {
     let first = |kind| {
         set.composites
@@ -169,7 +174,10 @@ fn active_arrays(set: &FieldSet) -> String {
             .map(|c| c.name.as_str())
     };
     [
-        ("Scalars", set.fields.first().map(|f| f.name.as_str())),
+        (
+            "Scalars",
+            scalar_fields(set).first().map(|f| f.name.as_str()),
+        ),
         ("Vectors", first(CompositeKind::Vector)),
         ("Tensors", first(CompositeKind::Tensor)),
     ]
