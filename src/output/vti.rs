@@ -21,114 +21,149 @@
 //! quarter smaller than base64. Settings are not written here (they are in `fields.h5`). The
 //! file obeys the writing rules of [`crate::output`].
 
-use super::{Composite, CompositeKind, Field, FieldSet, OutputError};
-use rayon::prelude::*;
-use std::fmt::Write;
+use super::{Composite, CompositeKind, Field, FieldSet, Mask, OutputError};
+use std::fmt::Write as _;
+use std::io::Write;
 use std::path::Path;
 
-/// Writes `set` to `path` (normally `OUT/fields.vti`) with
-/// [`crate::util::fs::write_atomic_parts`] (every write and its `fsync` checked).
+/// Writes `set` to `path` (normally `OUT/fields.vti`) through [`crate::util::fs::write_with`]
+/// (a fresh private file, every write and its `fsync` checked, then renamed over `path`).
 pub fn write_vti(set: &FieldSet, path: &Path) -> Result<(), OutputError> {
-    let parts = vti_parts(set)?;
-    let parts: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
-    Ok(crate::util::fs::write_atomic_parts(path, &parts)?)
+    crate::util::fs::write_with(path, |tmp| {
+        let mut file = std::fs::File::create_new(tmp).map_err(io_err(tmp))?;
+        write_vti_to(set, &mut file, tmp)
+    })
 }
 
-/// The bytes of `fields.vti`, in the order they are written: the XML head, each array's
-/// appended block, the tail.
-pub fn vti_parts(set: &FieldSet) -> Result<Vec<Vec<u8>>, OutputError> {
+/// Checks `set` and writes it as `fields.vti` into `out`, in order: the XML head (each
+/// array's offset follows from the arrays' sizes), then each array's appended block as soon
+/// as it is made (one array in memory at a time), then the tail. An I/O error names `path`,
+/// the file `out` writes.
+pub fn write_vti_to(set: &FieldSet, out: &mut impl Write, path: &Path) -> Result<(), OutputError> {
     set.check()?;
-    let blocks = appended_blocks(set);
-    let mut parts = vec![xml_head(set, &blocks).into_bytes()];
-    parts.extend(blocks.into_iter().map(|b| b.bytes));
-    parts.push(b"\n  </AppendedData>\n</VTKFile>\n".to_vec());
-    Ok(parts)
+    let arrays = arrays(set);
+    out.write_all(xml_head(set, &arrays).as_bytes())
+        .map_err(io_err(path))?;
+    let mut block = Vec::new();
+    for a in &arrays {
+        block.clear();
+        block.extend_from_slice(&(a.bytes(set) as u64).to_le_bytes());
+        a.append_values(set, &mut block);
+        out.write_all(&block).map_err(io_err(path))?;
+    }
+    out.write_all(b"\n  </AppendedData>\n</VTKFile>\n")
+        .map_err(io_err(path))
 }
 
-/// One point array: its VTK type, name, components and appended block (byte count and
-/// values).
-struct Block<'a> {
-    ty: &'static str,
-    name: &'a str,
-    components: usize,
-    bytes: Vec<u8>,
+/// The [`OutputError::Io`] of writing `path`.
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
+    |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
-/// The appended blocks of every array: fields, vectors and tensors, masks.
-fn appended_blocks(set: &FieldSet) -> Vec<Block<'_>> {
-    let floats = |name, components, values: Vec<f64>| Block {
-        ty: "Float64",
-        name,
-        components,
-        bytes: block(
-            8 * values.len(),
-            values.iter().flat_map(|v| v.to_le_bytes()),
-        ),
-    };
-    let scalars = scalar_fields(set);
-    let fields = scalars
-        .par_iter()
-        .map(|f| floats(f.name.as_str(), 1, set.written_values(f)));
-    let composites = set.composites.par_iter().map(|c| {
-        let (components, values) = composite_values(set, c);
-        floats(c.name.as_str(), components, values)
-    });
-    let masks = set.masks.par_iter().map(|m| Block {
-        ty: "UInt8",
-        name: m.name.as_str(),
-        components: 1,
-        bytes: block(m.valid.len(), m.valid.iter().map(|&v| u8::from(v))),
-    });
-    fields.chain(composites).chain(masks).collect()
+/// One point array of the file.
+enum Array<'a> {
+    /// A field that is no component of a vector or tensor.
+    Scalar(&'a Field),
+    Composite(&'a Composite),
+    Mask(&'a Mask),
 }
 
-/// The fields written as scalar arrays: those that are no component of a vector or tensor.
-fn scalar_fields(set: &FieldSet) -> Vec<&Field> {
+/// The point arrays in the order written: fields, vectors and tensors, masks.
+fn arrays(set: &FieldSet) -> Vec<Array<'_>> {
     let component = |f: &Field| {
         set.composites
             .iter()
             .any(|c| c.components.contains(&f.name))
     };
-    set.fields.iter().filter(|f| !component(f)).collect()
+    let scalars = set.fields.iter().filter(|f| !component(f));
+    scalars
+        .map(Array::Scalar)
+        .chain(set.composites.iter().map(Array::Composite))
+        .chain(set.masks.iter().map(Array::Mask))
+        .collect()
 }
 
-/// The VTK components of composite `c` (3 for a vector, 6 for a symmetric tensor) and their values,
-/// point by point: its components' written values in place, 0 out of the plane, every
-/// component NaN where the components' mask is false. `c` is checked ([`FieldSet::check`]).
-fn composite_values(set: &FieldSet, c: &Composite) -> (usize, Vec<f64>) {
-    let parts: Vec<Vec<f64>> = c
-        .components
-        .iter()
-        .map(|n| set.written_values(set.field(n).expect("checked composite")))
-        .collect();
-    // Where each VTK component comes from: a part, or None for 0.
-    let layout: &[Option<usize>] = match c.kind {
+impl Array<'_> {
+    fn name(&self) -> &str {
+        match self {
+            Array::Scalar(f) => &f.name,
+            Array::Composite(c) => &c.name,
+            Array::Mask(m) => &m.name,
+        }
+    }
+
+    /// Its VTK type.
+    fn ty(&self) -> &'static str {
+        match self {
+            Array::Mask(_) => "UInt8",
+            _ => "Float64",
+        }
+    }
+
+    /// Its VTK components: 1, or 3 for a vector and 6 for a symmetric tensor.
+    fn components(&self) -> usize {
+        match self {
+            Array::Composite(c) => layout(c.kind).len(),
+            _ => 1,
+        }
+    }
+
+    /// Bytes of its values.
+    fn bytes(&self, set: &FieldSet) -> usize {
+        let size = if matches!(self, Array::Mask(_)) { 1 } else { 8 };
+        size * self.components() * set.grid.len()
+    }
+
+    /// Appends its little-endian values, point by point, to `out`. A field is NaN outside
+    /// its mask; a composite takes its components' values in place, 0 out of the plane,
+    /// every component NaN where the components' mask is false; a mask is 1 or 0. `set` is
+    /// checked ([`FieldSet::check`]).
+    fn append_values(&self, set: &FieldSet, out: &mut Vec<u8>) {
+        let mask = |name: &str| &set.mask(name).expect("checked mask").valid;
+        match self {
+            Array::Scalar(f) => {
+                for (v, &valid) in f.values.iter().zip(mask(&f.mask)) {
+                    out.extend_from_slice(&if valid { *v } else { f64::NAN }.to_le_bytes());
+                }
+            }
+            Array::Composite(c) => {
+                let parts: Vec<&Field> = c
+                    .components
+                    .iter()
+                    .map(|n| set.field(n).expect("checked composite"))
+                    .collect();
+                let layout = layout(c.kind);
+                for (k, &valid) in mask(&parts[0].mask).iter().enumerate() {
+                    for slot in layout {
+                        let v = match slot {
+                            _ if !valid => f64::NAN,
+                            Some(p) => parts[*p].values[k],
+                            None => 0.0,
+                        };
+                        out.extend_from_slice(&v.to_le_bytes());
+                    }
+                }
+            }
+            Array::Mask(m) => out.extend(m.valid.iter().map(|&v| u8::from(v))),
+        }
+    }
+}
+
+/// Where each VTK component of a composite of `kind` comes from: one of its parts, or `None`
+/// for 0.
+fn layout(kind: CompositeKind) -> &'static [Option<usize>] {
+    match kind {
         CompositeKind::Vector => &[Some(0), Some(1), None],
         // xx, yy, zz, xy, yz, xz: VTK's order of a symmetric tensor's six components.
         CompositeKind::Tensor => &[Some(0), Some(2), None, Some(1), None, None],
-    };
-    let mut values = Vec::with_capacity(layout.len() * set.grid.len());
-    for (k, first) in parts[0].iter().enumerate() {
-        let masked = first.is_nan();
-        values.extend(layout.iter().map(|slot| match slot {
-            _ if masked => f64::NAN,
-            Some(p) => parts[*p][k],
-            None => 0.0,
-        }));
     }
-    (layout.len(), values)
-}
-
-/// An appended block: the UInt64 count of the `len` bytes `data`, then `data`.
-fn block(len: usize, data: impl Iterator<Item = u8>) -> Vec<u8> {
-    let mut out = Vec::with_capacity(8 + len);
-    out.extend_from_slice(&(len as u64).to_le_bytes());
-    out.extend(data);
-    out
 }
 
 /// The XML up to and including the underscore that starts the appended data.
-fn xml_head(set: &FieldSet, blocks: &[Block]) -> String {
+fn xml_head(set: &FieldSet, arrays: &[Array]) -> String {
     let g = set.grid;
     let extent = format!(
         "0 {} 0 {} 0 0",
@@ -148,16 +183,18 @@ fn xml_head(set: &FieldSet, blocks: &[Block]) -> String {
         h = g.h
     );
     let _ = writeln!(s, "    <Piece Extent=\"{extent}\">");
-    let _ = writeln!(s, "      <PointData{}>", active_arrays(set));
+    let _ = writeln!(s, "      <PointData{}>", active_arrays(arrays));
     let mut offset = 0;
-    for b in blocks {
+    for a in arrays {
         let _ = writeln!(
             s,
             "        <DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" \
              format=\"appended\" offset=\"{offset}\"/>",
-            b.ty, b.name, b.components
+            a.ty(),
+            a.name(),
+            a.components()
         );
-        offset += b.bytes.len();
+        offset += 8 + a.bytes(set);
     }
     s.push_str("      </PointData>\n      <CellData>\n      </CellData>\n");
     s.push_str("    </Piece>\n  </ImageData>\n  <AppendedData encoding=\"raw\">\n   _");
@@ -166,20 +203,16 @@ fn xml_head(set: &FieldSet, blocks: &[Block]) -> String {
 
 /// `PointData`'s attributes naming the active scalars, vectors and tensors (the first of each
 /// written).
-fn active_arrays(set: &FieldSet) -> String {
-    let first = |kind| {
-        set.composites
-            .iter()
-            .find(|c| c.kind == kind)
-            .map(|c| c.name.as_str())
+fn active_arrays(arrays: &[Array]) -> String {
+    let scalar = arrays.iter().find(|a| matches!(a, Array::Scalar(_)));
+    let composite = |kind| {
+        let of_kind = |a: &&Array| matches!(a, Array::Composite(c) if c.kind == kind);
+        arrays.iter().find(of_kind).map(Array::name)
     };
     [
-        (
-            "Scalars",
-            scalar_fields(set).first().map(|f| f.name.as_str()),
-        ),
-        ("Vectors", first(CompositeKind::Vector)),
-        ("Tensors", first(CompositeKind::Tensor)),
+        ("Scalars", scalar.map(Array::name)),
+        ("Vectors", composite(CompositeKind::Vector)),
+        ("Tensors", composite(CompositeKind::Tensor)),
     ]
     .into_iter()
     .filter_map(|(key, name)| name.map(|n| format!(" {key}=\"{n}\"")))

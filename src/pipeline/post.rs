@@ -295,10 +295,11 @@ pub fn write_outputs(
             crate::output::h5::write_h5_new(&fields, &h5)?;
             Ok(set.seal(&h5)?)
         },
-        || -> anyhow::Result<PathBuf> {
-            let parts = crate::output::vti::vti_parts(&fields)?;
-            let parts: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
-            Ok(set.write_parts("fields.vti", &parts)?)
+        || {
+            set.write_stream("fields.vti", |w| {
+                let path = w.path().to_path_buf();
+                crate::output::vti::write_vti_to(&fields, w, &path)
+            })
         },
     );
     wrote_h5?;

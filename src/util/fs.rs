@@ -34,7 +34,7 @@ use std::path::{Component, Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 mod set;
-pub use set::{MANIFEST, Manifest, ManifestEntry, OutputSet, verify_set};
+pub use set::{MANIFEST, Manifest, ManifestEntry, OutputSet, StagedWriter, verify_set};
 
 /// What went wrong writing a file, and where.
 #[derive(Debug, thiserror::Error)]

@@ -4,14 +4,17 @@
 //! `OUT/plots/...`). How:
 //! 1. [`OutputSet::begin`] creates a private staging directory beside `OUT`,
 //!    `.OUT.espm-stage-PID-N` (created exclusively, `flock`ed by its owner for its whole life).
-//! 2. The run writes its files into it: [`OutputSet::write`] for bytes, [`OutputSet::path`]
-//!    for a writer that takes a path (e.g. [`crate::output::h5::write_h5`]), then
-//!    [`OutputSet::seal`] of that path once the writer is done.
+//! 2. The run writes its files into it: [`OutputSet::write`] for bytes,
+//!    [`OutputSet::write_stream`] for a writer that makes them in order (a [`StagedWriter`],
+//!    e.g. [`crate::output::vti::write_vti_to`]), [`OutputSet::path`] for a writer that takes
+//!    a path (e.g. [`crate::output::h5::write_h5`]), then [`OutputSet::seal`] of that path
+//!    once the writer is done.
 //! 3. Each file is synced (`fsync`) by a thread of its own as soon as it is complete, so the
 //!    disk's work overlaps the rest of the run instead of waiting for the commit, and is
-//!    hashed (SHA-256) while that sync runs: a file written from bytes from those bytes, a
-//!    sealed file read back. A file written from bytes is handed to the disk a MiB at a time
-//!    as it is written (`sync_file_range`), before its `fsync`.
+//!    hashed (SHA-256): a file written from bytes from those bytes while that sync runs, a
+//!    streamed one as it is written, a sealed file read back while it syncs. A file written
+//!    from bytes or streamed is handed to the disk a MiB at a time as it is written
+//!    (`sync_file_range`), before its `fsync`.
 //! 4. [`OutputSet::commit`] hashes and syncs any file of the stage that nobody sealed (e.g.
 //!    plots written into [`OutputSet::dir`]), writes and syncs `manifest.json` (every file's
 //!    name, size and SHA-256) and syncs every directory of the stage while the sealed files'
@@ -175,6 +178,53 @@ fn start_writeback(file: &File, offset: usize, len: usize) {
     let _ = (file, offset, len);
 }
 
+/// Creates the staged file `path` exclusively, never through a link (the stage is private,
+/// so it needs no temporary name).
+fn create_staged(path: &Path) -> Result<File, FsError> {
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
+        .open(path)
+        .map_err(io_err(path, "creating"))
+}
+
+/// A file of an output set being written in order by [`OutputSet::write_stream`]: what is
+/// written goes to the file and to its SHA-256, and every [`WRITEBACK_STEP`] bytes are
+/// handed to the disk ([`start_writeback`]) as soon as they are written.
+pub struct StagedWriter {
+    file: File,
+    path: PathBuf,
+    hasher: Sha256,
+    size: usize,
+    /// Bytes handed to the disk so far.
+    pushed: usize,
+}
+
+impl StagedWriter {
+    /// The file's path in the stage, for error messages.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Write for StagedWriter {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        self.size += n;
+        while self.size - self.pushed >= WRITEBACK_STEP {
+            start_writeback(&self.file, self.pushed, WRITEBACK_STEP);
+            self.pushed += WRITEBACK_STEP;
+        }
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
 /// Waits for the syncing threads; the first error of any.
 fn join_syncs(
     threads: impl IntoIterator<Item = JoinHandle<Result<(), FsError>>>,
@@ -319,12 +369,7 @@ impl OutputSet {
     pub fn write_parts(&self, rel: impl AsRef<Path>, parts: &[&[u8]]) -> Result<PathBuf, FsError> {
         let rel = rel.as_ref();
         let path = self.path(rel)?;
-        let mut file = OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
-            .open(&path)
-            .map_err(io_err(&path, "creating"))?;
+        let mut file = create_staged(&path)?;
         let mut size = 0;
         for piece in parts.iter().flat_map(|p| p.chunks(WRITEBACK_STEP)) {
             file.write_all(piece).map_err(io_err(&path, "writing"))?;
@@ -338,6 +383,40 @@ impl OutputSet {
             name: rel_name(rel),
             size: parts.iter().map(|p| p.len() as u64).sum(),
             sha256: hex(&hasher.finalize()),
+        };
+        self.record(entry, thread);
+        Ok(path)
+    }
+
+    /// Writes the file `rel` of the set (see [`path`](Self::path)) through `fill`, which
+    /// writes its bytes in order into a [`StagedWriter`]: each write goes to the file and to
+    /// the hash at once, and each MiB to the disk as soon as it is complete, so that the
+    /// disk works while `fill` makes the rest (e.g. `fields.vti`, array by array). Then the
+    /// file is synced in the background, as by [`write_parts`](Self::write_parts). Returns
+    /// its path in the stage; on an error of `fill` the file stays in the stage, which the
+    /// dropped set removes.
+    pub fn write_stream<E: From<FsError>>(
+        &self,
+        rel: impl AsRef<Path>,
+        fill: impl FnOnce(&mut StagedWriter) -> Result<(), E>,
+    ) -> Result<PathBuf, E> {
+        let rel = rel.as_ref();
+        let path = self.path(rel)?;
+        let file = create_staged(&path)?;
+        let mut w = StagedWriter {
+            file,
+            path: path.clone(),
+            hasher: Sha256::new(),
+            size: 0,
+            pushed: 0,
+        };
+        fill(&mut w)?;
+        start_writeback(&w.file, w.pushed, w.size - w.pushed);
+        let thread = spawn_sync(w.file, &path)?;
+        let entry = ManifestEntry {
+            name: rel_name(rel),
+            size: w.size as u64,
+            sha256: hex(&w.hasher.finalize()),
         };
         self.record(entry, thread);
         Ok(path)
