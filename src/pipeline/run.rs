@@ -76,7 +76,8 @@ pub struct Report {
     pub samples: u64,
     pub megabytes: f64,
     /// Wall time of reading, pairing and binning the dumps, of the ESPM solve (smoothing to
-    /// forces, without the writing of outputs), and of the whole run.
+    /// forces, with `velocity.csv` written beside it but without the other outputs), and of
+    /// the whole run.
     pub collect_seconds: f64,
     pub solve_seconds: f64,
     pub seconds: f64,
@@ -127,14 +128,7 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let collect_seconds = started.elapsed().as_secs_f64();
     // Every file goes into one set, swapped into OUT whole at the end (or not at all).
     let set = OutputSet::begin(&plan.out)?;
-    // The binned field is written while the ESPM solve runs and writes its outputs.
-    let (written, solved) = rayon::join(
-        || write_velocity(&set, &run.collected),
-        || solve_and_write(&set, plan, &run),
-    );
-    let mut outputs = written?;
-    let (solved, files) = solved?;
-    outputs.extend(files);
+    let (solved, outputs) = solve_and_write(&set, plan, &run)?;
     set.commit()?;
     Ok(Report {
         grains: run.collected.grains,
@@ -150,14 +144,20 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     })
 }
 
-/// The ESPM solve of the binned run, `forces.json` (with the sensitivity study when asked)
-/// and the field files.
+/// The ESPM solve of the binned run, with `velocity.csv` written beside its kinematics and
+/// kinetics ([`BinnedRun::solve_beside`]); then `forces.json` (with the sensitivity study
+/// when asked) and the field files. Returns the solve and the files' final paths,
+/// `velocity.csv` first.
 fn solve_and_write(
     set: &OutputSet,
     plan: &Plan,
     run: &BinnedRun,
 ) -> anyhow::Result<(Solved, Vec<PathBuf>)> {
-    let mut solved = run.solve(&plan.scene, plan.choices)?;
+    let (solved, written) = run.solve_beside(&plan.scene, plan.choices, || {
+        write_velocity(set, &run.collected)
+    });
+    let mut outputs = written?;
+    let mut solved = solved?;
     let mut files = Vec::new();
     if plan.sensitivity {
         let v = super::sensitivity::variants(plan, run, &solved);
@@ -172,15 +172,15 @@ fn solve_and_write(
         )?);
     }
     files.extend(write_timeseries(set, plan, run, &solved)?);
-    let mut files: Vec<PathBuf> = files.iter().map(|p| set.final_path(p)).collect();
-    files.extend(super::post::write_outputs(
+    outputs.extend(files.iter().map(|p| set.final_path(p)));
+    outputs.extend(super::post::write_outputs(
         set,
         &solved.result,
         &solved.report,
         &plan.scene,
         plan.profile_y,
     )?);
-    Ok((solved, files))
+    Ok((solved, outputs))
 }
 
 /// `forces_timeseries.csv` and, with `--plots`, its charts (paths in the set's stage).
