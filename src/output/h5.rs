@@ -82,19 +82,23 @@ fn write_contents(file: &hdf5::File, set: &FieldSet) -> hdf5::Result<()> {
         &names(set.masks.iter().map(|m| m.name.as_str()).collect()),
     )?;
     let shape = (set.grid.ny, set.grid.nx);
+    let mut values = Vec::new();
     for field in &set.fields {
         let ds = file
             .new_dataset::<f64>()
             .shape(shape)
             .create(field.name.as_str())?;
-        ds.write_raw(&set.written_values(field))?;
+        set.written_values_into(field, &mut values);
+        ds.write_raw(&values)?;
         attach_scales(&ds, &x, &y)?;
         write_text(&ds, "mask", &field.mask)?;
         write_quantity(&ds, field.quantity, set)?;
     }
     let masks = file.create_group("masks")?;
+    let mut bytes = Vec::new();
     for mask in &set.masks {
-        let bytes: Vec<u8> = mask.valid.iter().map(|&v| u8::from(v)).collect();
+        bytes.clear();
+        bytes.extend(mask.valid.iter().map(|&v| u8::from(v)));
         let ds = masks
             .new_dataset::<u8>()
             .shape(shape)

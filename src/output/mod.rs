@@ -286,16 +286,25 @@ impl FieldSet {
 
     /// The values of `field` as written: NaN wherever its mask is false.
     pub fn written_values(&self, field: &Field) -> Vec<f64> {
-        let mask = self.mask(&field.mask).map(|m| m.valid.as_slice());
-        field
-            .values
-            .iter()
-            .enumerate()
-            .map(|(k, &v)| match mask {
-                Some(m) if m[k] => v,
-                _ => f64::NAN,
-            })
-            .collect()
+        let mut values = Vec::new();
+        self.written_values_into(field, &mut values);
+        values
+    }
+
+    /// [`written_values`](Self::written_values) into `out` (cleared first), so that one
+    /// buffer serves every field of a writer.
+    pub fn written_values_into(&self, field: &Field, out: &mut Vec<f64>) {
+        out.clear();
+        match self.mask(&field.mask) {
+            Some(m) => out.extend(
+                field
+                    .values
+                    .iter()
+                    .zip(&m.valid)
+                    .map(|(&v, &valid)| if valid { v } else { f64::NAN }),
+            ),
+            None => out.resize(field.values.len(), f64::NAN),
+        }
     }
 
     /// Checks the set against the rules of the module documentation: a grid with nodes, names
@@ -398,11 +407,12 @@ impl FieldSet {
         let bad = f
             .values
             .iter()
-            .enumerate()
-            .find(|&(k, v)| v.is_infinite() || (mask.valid[k] && v.is_nan()));
-        let Some((k, &value)) = bad else {
+            .zip(&mask.valid)
+            .position(|(v, &valid)| v.is_infinite() || (valid && v.is_nan()));
+        let Some(k) = bad else {
             return Ok(());
         };
+        let value = f.values[k];
         let (ix, iy) = self.grid.coords(k);
         let context = if mask.valid[k] {
             format!(" inside its mask `{}`", mask.name)
