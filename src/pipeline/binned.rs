@@ -14,7 +14,7 @@
 use super::collect::{CollectSettings, Collected, collect_with};
 use super::cpu::{Cost, measure};
 use super::post::{
-    Choices, PostInput, PostResult, SurfaceSource, solve_windows_beside, write_outputs,
+    Choices, PostInput, PostResult, SurfaceSource, solve_windows_with, write_outputs,
 };
 use super::report::{ForcesReport, Provenance};
 use crate::dump::{DumpSeries, ReadOptions};
@@ -184,30 +184,30 @@ impl BinnedRun {
     /// Smoothing, kinematics and kinetics of every window (once each) with `scene`'s
     /// `[espm]` settings and `choices`, and the report of the forces.
     pub fn solve(&self, scene: &Scene, choices: Choices) -> anyhow::Result<Solved> {
-        self.solve_beside(scene, choices, || ()).0
+        self.solve_with(scene, choices, || ())
     }
 
-    /// [`BinnedRun::solve`], with `beside` run on the other core beside the kinematics and
-    /// kinetics ([`solve_windows_beside`]); the solve's cost includes `beside`'s.
-    pub fn solve_beside<R: Send>(
+    /// [`BinnedRun::solve`], calling `smoothed` as soon as the velocity is smoothed
+    /// ([`solve_windows_with`]).
+    pub fn solve_with(
         &self,
         scene: &Scene,
         choices: Choices,
-        beside: impl FnOnce() -> R + Send,
-    ) -> (anyhow::Result<Solved>, R) {
+        smoothed: impl FnOnce(),
+    ) -> anyhow::Result<Solved> {
         let input = self.post_input();
-        let ((result, beside), cost) =
-            measure(|| solve_windows_beside(&input, scene, choices, scene.espm.density, beside));
-        let solved = result.and_then(|result| {
+        let (out, cost) = measure(|| -> anyhow::Result<_> {
+            let result = solve_windows_with(&input, scene, choices, scene.espm.density, smoothed)?;
             let report =
                 ForcesReport::new(&result, &input, scene, &self.warnings, self.provenance())?;
-            Ok(Solved {
-                result,
-                report,
-                cost,
-            })
+            Ok((result, report))
         });
-        (solved, beside)
+        let (result, report) = out?;
+        Ok(Solved {
+            result,
+            report,
+            cost,
+        })
     }
 }
 

@@ -119,27 +119,23 @@ pub fn solve_windows(
     choices: Choices,
     density: Option<f64>,
 ) -> anyhow::Result<PostResult> {
-    solve_windows_beside(input, scene, choices, density, || ()).0
+    solve_windows_with(input, scene, choices, density, || ())
 }
 
-/// [`solve_windows`], with `beside` run on the other core while the kinematics and kinetics
-/// run on this one: the smoothing, which is parallel, has both cores first, and the
-/// kinematics, which is not, leaves one free (e.g. for `velocity.csv`, which needs only the
-/// binned field). `beside` runs whether or not the solve succeeds.
-pub fn solve_windows_beside<R: Send>(
+/// [`solve_windows`], calling `smoothed` as soon as every window's velocity is smoothed. The
+/// smoothing, which is parallel, has both cores; the kinematics, which is not, leaves one
+/// free for whatever `smoothed` starts there (e.g. `velocity.csv`, which needs only the
+/// binned field, spawned into a rayon scope).
+pub fn solve_windows_with(
     input: &PostInput,
     scene: &Scene,
     choices: Choices,
     density: Option<f64>,
-    beside: impl FnOnce() -> R + Send,
-) -> (anyhow::Result<PostResult>, R) {
-    match velocity_fields(input.field, scene) {
-        Ok(fields) => rayon::join(
-            || kinematics_and_kinetics(&fields, input, scene, choices, density),
-            beside,
-        ),
-        Err(e) => (Err(e), beside()),
-    }
+    smoothed: impl FnOnce(),
+) -> anyhow::Result<PostResult> {
+    let fields = velocity_fields(input.field, scene)?;
+    smoothed();
+    kinematics_and_kinetics(&fields, input, scene, choices, density)
 }
 
 /// The kinematics and kinetics of every window from its smoothed velocity `fields`.

@@ -7,8 +7,10 @@ use super::report::ForcesReport;
 use super::{timeseries, velocity_csv};
 use crate::scene::Scene;
 use crate::util::fs::OutputSet;
+use anyhow::Context;
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// A validated run: everything is checked before the first dump is read.
@@ -76,8 +78,7 @@ pub struct Report {
     pub samples: u64,
     pub megabytes: f64,
     /// Wall time of reading, pairing and binning the dumps, of the ESPM solve (smoothing to
-    /// forces, with `velocity.csv` written beside it but without the other outputs), and of
-    /// the whole run.
+    /// forces, without the writing of outputs), and of the whole run.
     pub collect_seconds: f64,
     pub solve_seconds: f64,
     pub seconds: f64,
@@ -128,7 +129,21 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let collect_seconds = started.elapsed().as_secs_f64();
     // Every file goes into one set, swapped into OUT whole at the end (or not at all).
     let set = OutputSet::begin(&plan.out)?;
-    let (solved, outputs) = solve_and_write(&set, plan, &run)?;
+    // velocity.csv (the binned field) is written from the end of the smoothing on, beside
+    // the kinematics, the kinetics and the other outputs.
+    let velocity = OnceLock::new();
+    let solved = rayon::scope(|s| {
+        solve_and_write(&set, plan, &run, || {
+            s.spawn(|_| {
+                let _ = velocity.set(write_velocity(&set, &run.collected));
+            })
+        })
+    });
+    let (solved, files) = solved?;
+    let mut outputs = velocity
+        .into_inner()
+        .context("velocity.csv was not written")??;
+    outputs.extend(files);
     set.commit()?;
     Ok(Report {
         grains: run.collected.grains,
@@ -144,20 +159,16 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     })
 }
 
-/// The ESPM solve of the binned run, with `velocity.csv` written beside its kinematics and
-/// kinetics ([`BinnedRun::solve_beside`]); then `forces.json` (with the sensitivity study
-/// when asked) and the field files. Returns the solve and the files' final paths,
-/// `velocity.csv` first.
+/// The ESPM solve of the binned run (`smoothed` called once its velocity is smoothed,
+/// [`BinnedRun::solve_with`]), `forces.json` (with the sensitivity study when asked) and the
+/// field files; returns the solve and the files' final paths.
 fn solve_and_write(
     set: &OutputSet,
     plan: &Plan,
     run: &BinnedRun,
+    smoothed: impl FnOnce(),
 ) -> anyhow::Result<(Solved, Vec<PathBuf>)> {
-    let (solved, written) = run.solve_beside(&plan.scene, plan.choices, || {
-        write_velocity(set, &run.collected)
-    });
-    let mut outputs = written?;
-    let mut solved = solved?;
+    let mut solved = run.solve_with(&plan.scene, plan.choices, smoothed)?;
     let mut files = Vec::new();
     if plan.sensitivity {
         let v = super::sensitivity::variants(plan, run, &solved);
@@ -172,15 +183,15 @@ fn solve_and_write(
         )?);
     }
     files.extend(write_timeseries(set, plan, run, &solved)?);
-    outputs.extend(files.iter().map(|p| set.final_path(p)));
-    outputs.extend(super::post::write_outputs(
+    let mut files: Vec<PathBuf> = files.iter().map(|p| set.final_path(p)).collect();
+    files.extend(super::post::write_outputs(
         set,
         &solved.result,
         &solved.report,
         &plan.scene,
         plan.profile_y,
     )?);
-    Ok((solved, outputs))
+    Ok((solved, files))
 }
 
 /// `forces_timeseries.csv` and, with `--plots`, its charts (paths in the set's stage).
