@@ -190,8 +190,8 @@ fn create_staged(path: &Path) -> Result<File, FsError> {
 }
 
 /// A file of an output set being written in order by [`OutputSet::write_stream`]: what is
-/// written goes to the file and to its SHA-256, and every [`WRITEBACK_STEP`] bytes are
-/// handed to the disk ([`start_writeback`]) as soon as they are written.
+/// written goes to the file and to its SHA-256, and every MiB is handed to the disk
+/// (`sync_file_range`) as soon as it is written.
 pub struct StagedWriter {
     file: File,
     path: PathBuf,
