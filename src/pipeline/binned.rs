@@ -13,7 +13,9 @@
 
 use super::collect::{CollectSettings, Collected, collect_with};
 use super::cpu::{Cost, measure};
-use super::post::{Choices, PostInput, PostResult, SurfaceSource, solve_windows, write_outputs};
+use super::post::{
+    Choices, PostInput, PostResult, SurfaceSource, solve_windows_with, write_outputs,
+};
 use super::report::{ForcesReport, Provenance};
 use crate::dump::{DumpSeries, ReadOptions};
 use crate::grid::Window;
@@ -182,9 +184,20 @@ impl BinnedRun {
     /// Smoothing, kinematics and kinetics of every window (once each) with `scene`'s
     /// `[espm]` settings and `choices`, and the report of the forces.
     pub fn solve(&self, scene: &Scene, choices: Choices) -> anyhow::Result<Solved> {
+        self.solve_with(scene, choices, || ())
+    }
+
+    /// [`BinnedRun::solve`], calling `smoothed` as soon as the velocity is smoothed
+    /// ([`solve_windows_with`]).
+    pub fn solve_with(
+        &self,
+        scene: &Scene,
+        choices: Choices,
+        smoothed: impl FnOnce(),
+    ) -> anyhow::Result<Solved> {
         let input = self.post_input();
         let (out, cost) = measure(|| -> anyhow::Result<_> {
-            let result = solve_windows(&input, scene, choices, scene.espm.density)?;
+            let result = solve_windows_with(&input, scene, choices, scene.espm.density, smoothed)?;
             let report =
                 ForcesReport::new(&result, &input, scene, &self.warnings, self.provenance())?;
             Ok((result, report))

@@ -119,9 +119,35 @@ pub fn solve_windows(
     choices: Choices,
     density: Option<f64>,
 ) -> anyhow::Result<PostResult> {
+    solve_windows_with(input, scene, choices, density, || ())
+}
+
+/// [`solve_windows`], calling `smoothed` as soon as every window's velocity is smoothed. The
+/// smoothing, which is parallel, has both cores; the kinematics, which is not, leaves one
+/// free for whatever `smoothed` starts there (e.g. `velocity.csv`, which needs only the
+/// binned field, spawned into a rayon scope).
+pub fn solve_windows_with(
+    input: &PostInput,
+    scene: &Scene,
+    choices: Choices,
+    density: Option<f64>,
+    smoothed: impl FnOnce(),
+) -> anyhow::Result<PostResult> {
     let fields = velocity_fields(input.field, scene)?;
+    smoothed();
+    kinematics_and_kinetics(&fields, input, scene, choices, density)
+}
+
+/// The kinematics and kinetics of every window from its smoothed velocity `fields`.
+fn kinematics_and_kinetics(
+    fields: &[VelocityField],
+    input: &PostInput,
+    scene: &Scene,
+    choices: Choices,
+    density: Option<f64>,
+) -> anyhow::Result<PostResult> {
     let kin = kinematics(
-        &fields,
+        fields,
         scene.plough.angle_deg,
         choices.edge,
         face_wall(scene),
@@ -295,10 +321,11 @@ pub fn write_outputs(
             crate::output::h5::write_h5_new(&fields, &h5)?;
             Ok(set.seal(&h5)?)
         },
-        || -> anyhow::Result<PathBuf> {
-            let parts = crate::output::vti::vti_parts(&fields)?;
-            let parts: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
-            Ok(set.write_parts("fields.vti", &parts)?)
+        || {
+            set.write_stream("fields.vti", |w| {
+                let path = w.path().to_path_buf();
+                crate::output::vti::write_vti_to(&fields, w, &path)
+            })
         },
     );
     wrote_h5?;

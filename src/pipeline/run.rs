@@ -7,8 +7,10 @@ use super::report::ForcesReport;
 use super::{timeseries, velocity_csv};
 use crate::scene::Scene;
 use crate::util::fs::OutputSet;
+use anyhow::Context;
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// A validated run: everything is checked before the first dump is read.
@@ -127,13 +129,20 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     let collect_seconds = started.elapsed().as_secs_f64();
     // Every file goes into one set, swapped into OUT whole at the end (or not at all).
     let set = OutputSet::begin(&plan.out)?;
-    // The binned field is written while the ESPM solve runs and writes its outputs.
-    let (written, solved) = rayon::join(
-        || write_velocity(&set, &run.collected),
-        || solve_and_write(&set, plan, &run),
-    );
-    let mut outputs = written?;
+    // velocity.csv (the binned field) is written from the end of the smoothing on, beside
+    // the kinematics, the kinetics and the other outputs.
+    let velocity = OnceLock::new();
+    let solved = rayon::scope(|s| {
+        solve_and_write(&set, plan, &run, || {
+            s.spawn(|_| {
+                let _ = velocity.set(write_velocity(&set, &run.collected));
+            })
+        })
+    });
     let (solved, files) = solved?;
+    let mut outputs = velocity
+        .into_inner()
+        .context("velocity.csv was not written")??;
     outputs.extend(files);
     set.commit()?;
     Ok(Report {
@@ -150,14 +159,16 @@ pub fn run_dumps(plan: &Plan) -> anyhow::Result<Report> {
     })
 }
 
-/// The ESPM solve of the binned run, `forces.json` (with the sensitivity study when asked)
-/// and the field files.
+/// The ESPM solve of the binned run (`smoothed` called once its velocity is smoothed,
+/// [`BinnedRun::solve_with`]), `forces.json` (with the sensitivity study when asked) and the
+/// field files; returns the solve and the files' final paths.
 fn solve_and_write(
     set: &OutputSet,
     plan: &Plan,
     run: &BinnedRun,
+    smoothed: impl FnOnce(),
 ) -> anyhow::Result<(Solved, Vec<PathBuf>)> {
-    let mut solved = run.solve(&plan.scene, plan.choices)?;
+    let mut solved = run.solve_with(&plan.scene, plan.choices, smoothed)?;
     let mut files = Vec::new();
     if plan.sensitivity {
         let v = super::sensitivity::variants(plan, run, &solved);
