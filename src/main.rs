@@ -5,6 +5,7 @@ use clap::Parser;
 
 fn main() {
     keep_freed_memory();
+    die_of_a_closed_pipe();
     let cli = espm::cli::Cli::parse();
     if let Err(err) = espm::cli::run(cli) {
         eprintln!("error: {err:#}");
@@ -21,5 +22,16 @@ fn keep_freed_memory() {
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
+/// Ends the process by SIGPIPE when the reader of its output goes away (`espm-post DUMPDIR |
+/// head`), as Unix tools do, instead of panicking in `println!` (Rust ignores SIGPIPE, so the
+/// write fails and the print panics). A run's files are swapped in as one set, so this ending
+/// leaves the previous set whole, as a kill does (tests/output_set.rs).
+fn die_of_a_closed_pipe() {
+    // SAFETY: restores the default disposition of one signal before any thread is spawned.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

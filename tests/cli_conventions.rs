@@ -339,3 +339,25 @@ fn completions_and_man_pages_come_from_the_command_line() {
         assert!(pages.contains(&want.to_string()), "{pages:?}");
     }
 }
+
+/// Output into a pipe whose reader is gone (`espm-post … | head`) ends the process by SIGPIPE,
+/// quietly, as Unix tools do: no panic message.
+#[test]
+fn a_closed_pipe_ends_the_run_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_espm-post"))
+        .args(["scene", "paper"])
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {stderr}",
+        out.status
+    );
+}
