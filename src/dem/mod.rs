@@ -10,7 +10,7 @@
 //! tangential spring with Coulomb truncation), `neighbours` (cell list → half Verlet list with
 //! a skin, and its transpose), `system` (each contact computed once, reactions gathered in a
 //! fixed order, velocity Verlet, sleeping), `team` (the threads that step a system together,
-//! meeting at barriers), `bed` (pouring and settling, the settled-bed cache), `plough` (the
+//! taking chunks of each phase), `bed` (pouring and settling, the settled-bed cache), `plough` (the
 //! blade as a row of driven discs), `output` (dump frames), `run` (the whole `simulate` run), `demo` (the embedded demo scene),
 //! `incline` (the inclined-plane flow of Appendix B and its embedded scene).
 //!

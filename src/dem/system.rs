@@ -15,17 +15,20 @@
 //!
 //! Integration is LAMMPS' velocity Verlet (forces see x^{n+1} and v^{n+½}), in two phases
 //! per step over the current buffer (x^n, v^{n−½}), run by a team of threads (`team.rs`)
-//! spawned once per [`System::run`], each member owning a contiguous range of bodies in each
-//! phase (of about equal measured time in that phase, re-split at each list build). Phase A: each contact is computed once,
+//! spawned once per [`System::run`]; each phase's bodies are cut into contiguous chunks (the
+//! members' shares of about equal expected cost, cut again at each list build), which any
+//! member may compute. Phase A: each contact is computed once,
 //! by the body whose (half) neighbour row lists it, which writes the pair's force for its
 //! partner at the pair's place in the transposed list and sums its own pairs, walls and
-//! weight. Barrier. Phase B: each body adds the reactions of the pairs its partners own, read
-//! in a row in the fixed order of the transposed list, and
-//! writes v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer.
-//! Barrier (with sleeping, a third phase first marks the sleepers a moving body touches).
-//! List builds run on the same team: the leader sorts the positions into cells, each member
-//! finds its bodies' rows, the leader joins them. Nothing is scattered and every sum has a
-//! fixed order, so results do not depend on the thread count. Discs have mass ρπr² and
+//! weight. Phase B, once every chunk of phase A is done: each body adds the reactions of the
+//! pairs its partners own, read in a row in the fixed order of the transposed list, and
+//! writes v^{n+½} = v^{n−½} + Δt a^n and x^{n+1} = x^n + Δt v^{n+½} into the other buffer
+//! (with sleeping, a third phase first marks the sleepers a moving body touches). The
+//! member completing a phase's last chunk does the serial work after it (the rebuild test).
+//! List builds run on the same team: serially, the positions sorted into cells; each chunk's
+//! rows; serially, the rows joined. A chunk writes only its own bodies' state, nothing is
+//! scattered and every sum has a
+//! fixed order, so results depend neither on the thread count nor on who computes a chunk. Discs have mass ρπr² and
 //! moment of inertia m r²/2; driven discs have infinite mass (m_eff = m of the grain they
 //! touch), feel no gravity and no walls.
 //! Without rotation, no angular velocity is stored or integrated.
@@ -33,10 +36,9 @@
 use super::DemError;
 use super::law::{ContactLaw, Kinematics, contact};
 use super::neighbours::{BuildInput, Cells, NeighbourList, Reaction, Rows};
-use super::team::{self, LeaderCell, Member, Raw};
+use super::team::{self, Raw, SerialCell};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::Instant;
 
 /// A half-plane wall: bodies live on the side `normal` points to.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -192,12 +194,10 @@ pub struct System {
     xi: Vec<f64>,
     /// Per place in the transposed list: the pair's force of the last pass, for the partner.
     react: Vec<Reaction>,
-    /// Per team member: the rows it found at the last list build.
+    /// Per chunk: the rows it found at the last list build.
     rows: Vec<Rows>,
     /// Positions at the last list build.
     pos: Vec<[f64; 2]>,
-    /// The bodies of each member of the last team.
-    split: Split,
     /// Per body: its own pairs', walls' and weight's forces (phase A of a pass).
     partial: Vec<Partial>,
     /// Per body: whether it takes part in the step (sleeping only).
@@ -262,7 +262,6 @@ impl System {
             react: Vec::new(),
             rows: Vec::new(),
             pos: Vec::with_capacity(n),
-            split: Split::default(),
             near_walls: vec![0; n],
             partial: vec![Partial::default(); n],
             awake: vec![true; n],
@@ -505,8 +504,8 @@ impl System {
     }
 
     /// [`System::passes`] for one combination of friction, rotation and sleeping: the team
-    /// runs, then the leader's outcome (the last pass reached, the rebuild flag, the builds
-    /// done, a build's error) is taken back into the system.
+    /// runs, then the outcome of its serial work (the last pass reached, the rebuild flag,
+    /// the builds done, a build's error) is taken back into the system.
     fn passes_with<const F: bool, const R: bool, const S: bool>(
         &mut self,
         first: u64,
@@ -516,10 +515,11 @@ impl System {
             return Ok(());
         }
         let size = self.team_size();
-        self.rows.resize_with(size, Rows::default);
-        let ranges = self.split.balanced(&self.list, self.cur.len(), size);
+        let chunks = size * team::CHUNKS_PER_MEMBER;
+        self.rows.resize_with(chunks, Rows::default);
         let (xi_raw, react_raw) = (Raw::of(&mut self.xi), Raw::of(&mut self.react));
         let mut built = Built {
+            bounds: chunk_bounds(&self.list, self.cur.len(), size),
             list: &mut self.list,
             xi: &mut self.xi,
             xi_raw,
@@ -527,9 +527,15 @@ impl System {
             react_raw,
             pos: &mut self.pos,
             cells: None,
-            ranges,
             rebuilds: 0,
             error: None,
+            at: At {
+                pass: first,
+                end: first + count,
+                stage: Stage::Start,
+                rebuild: self.rebuild,
+                step0: self.step,
+            },
         };
         let shared = Shared {
             cfg: &self.cfg,
@@ -552,27 +558,22 @@ impl System {
             near_walls: Raw::of(&mut self.near_walls),
             wall_xi: Raw::of(&mut self.wall_xi),
             rows: Raw::of(&mut self.rows),
-            slots: (0..size).map(|_| Slot::default()).collect(),
-            still: (0..size).map(|_| Slot::default()).collect(),
-            busy: (0..PHASES * size).map(|_| Slot::default()).collect(),
-            failed: AtomicBool::new(false),
-            built: LeaderCell::new(&mut built),
+            moved: (0..chunks).map(|_| AtomicU64::new(0)).collect(),
+            still: (0..chunks).map(|_| AtomicBool::new(false)).collect(),
+            chunks,
+            built: SerialCell::new(&mut built),
         };
-        let (step0, rebuild) = (self.step, self.rebuild);
-        let (last, rebuild) = team::run(size, |m| {
-            shared.member::<F, R, S>(m, first..first + count, rebuild, step0)
-        });
-        let busy = shared.busy_times(size);
+        team::run(
+            size,
+            |c| shared.chunk::<F, R, S>(c),
+            || shared.advance::<S>(),
+        );
         drop(shared);
-        let (error, rebuilds) = (built.error.take(), built.rebuilds);
-        self.split = Split {
-            ranges: std::mem::take(&mut built.ranges),
-            busy,
-        };
+        let (error, rebuilds, at) = (built.error.take(), built.rebuilds, built.at);
         self.rebuilds += rebuilds;
-        self.rebuild = rebuild;
-        self.step = step0 + last;
-        if last % 2 == 1 {
+        self.rebuild = at.rebuild;
+        self.step = at.step0 + at.pass;
+        if at.pass % 2 == 1 {
             std::mem::swap(&mut self.cur, &mut self.nxt);
             std::mem::swap(&mut self.cur_aux, &mut self.nxt_aux);
             std::mem::swap(&mut self.cur_stir, &mut self.nxt_stir);
@@ -582,71 +583,62 @@ impl System {
 }
 
 /// Bodies per team member below which a phase (~50 ns a body) would be as short as the
-/// barriers around it.
+/// serial hand-over between phases.
 const MIN_BODIES_PER_MEMBER: usize = 64;
 
-/// The phases of a step that the members share, each split among them by its own cost (a
-/// barrier ends each, so each must be even): marking the sleepers a moving body touches
-/// (sleeping only), the forces of owned pairs (phase A), the reactions and the update
-/// (phase B).
+/// The phases of a step whose bodies are cut into chunks, each cut by its own expected cost
+/// (no chunk of a phase may start before the last one of the phase before is done):
+/// marking the sleepers a moving body touches (sleeping only), the forces of owned pairs
+/// (phase A), the reactions and the update (phase B).
 const MARK: usize = 0;
 const FORCES: usize = 1;
 const INTEGRATE: usize = 2;
 const PHASES: usize = 3;
 
-/// How the bodies are split among the members of a team: per phase, their ranges, and the
-/// time each spent in that phase on its range since the ranges were set (ns; the next split
-/// evens it out).
-#[derive(Debug, Clone, Default)]
-struct Split {
-    ranges: [Vec<Range<usize>>; PHASES],
-    busy: [Vec<f64>; PHASES],
+/// Per phase, the bounds of its chunks for a team of `size` over `list` (n bodies), the
+/// members' shares of about equal expected time: a body weighs 2 and each entry of its own
+/// row (phase A) or of its transposed row (phase B) 1; marking: 1 per body and per entry of
+/// both rows; by count before the first build. The physics does not depend on the bounds.
+fn chunk_bounds(list: &NeighbourList, n: usize, size: usize) -> [Vec<usize>; PHASES] {
+    let built = list.len() == n;
+    std::array::from_fn(|phase| {
+        let weight = |b: usize| match (built, phase) {
+            (false, _) => b as f64,
+            (true, MARK) => (b + list.start[b] + list.t_start[b]) as f64,
+            (true, FORCES) => (2 * b + list.start[b]) as f64,
+            (true, _) => (2 * b + list.t_start[b]) as f64,
+        };
+        team::chunk_bounds(n, size, weight)
+    })
 }
 
-impl Split {
-    /// Per phase, the ranges for `size` members over `list` (n bodies), of about equal
-    /// expected time: a body weighs 2 and each entry of its own row (phase A) or of its
-    /// transposed row (phase B) 1; marking: 1 per body and per entry of both rows; by count
-    /// before the first build. Each weight unit of a range costs what it cost under the
-    /// previous split (when every member of the same team measured some time in that phase).
-    /// The physics does not depend on the split.
-    fn balanced(&self, list: &NeighbourList, n: usize, size: usize) -> [Vec<Range<usize>>; PHASES] {
-        let built = list.len() == n;
-        std::array::from_fn(|phase| {
-            let weight = |b: usize| match (built, phase) {
-                (false, _) => b as f64,
-                (true, MARK) => (b + list.start[b] + list.t_start[b]) as f64,
-                (true, FORCES) => (2 * b + list.start[b]) as f64,
-                (true, _) => (2 * b + list.t_start[b]) as f64,
-            };
-            let (ranges, busy) = (&self.ranges[phase], &self.busy[phase]);
-            let measured = ranges.len() == size && busy.iter().all(|&t| t > 0.0);
-            let rates: Vec<f64> = ranges
-                .iter()
-                .zip(busy)
-                .map(|(r, &t)| t / (weight(r.end) - weight(r.start)).max(1.0))
-                .collect();
-            let cost = |b: usize| {
-                if !measured {
-                    return weight(b);
-                }
-                let part = |(r, rate): (&Range<usize>, &f64)| {
-                    rate * (weight(b.clamp(r.start, r.end)) - weight(r.start))
-                };
-                ranges.iter().zip(&rates).map(part).sum()
-            };
-            (0..size).map(|k| team::split(n, size, k, cost)).collect()
-        })
-    }
+/// The phase a team is in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stage {
+    /// Before the first pass.
+    Start,
+    /// A list build's rows and walls (over the force phase's old chunks).
+    Rows,
+    Mark,
+    Forces,
+    Integrate,
 }
 
-/// A value of one member's (a pass's largest squared displacement of its bodies, its busy
-/// time), on a cache line of its own.
-#[derive(Debug, Default)]
-#[repr(align(128))]
-struct Slot(AtomicU64);
+/// Where the team is: pass `pass` of `..end` (pass 0: the setup pass with a half kick,
+/// forces of the initial state; pass k ≥ 1: step `step0` + k, reading buffer k mod 2), its
+/// stage, and whether the list is to be rebuilt before it. Once the run is over, `pass` is
+/// the last pass reached (the one that failed, if a build did).
+#[derive(Debug, Clone, Copy)]
+struct At {
+    pass: u64,
+    end: u64,
+    stage: Stage,
+    rebuild: bool,
+    step0: u64,
+}
 
-/// What a list build replaces: written by the leader alone (see [`LeaderCell`]).
+/// What the serial work between phases writes (see [`SerialCell`]): the list and what a
+/// build replaces, the chunks, where the team is.
 struct Built<'a> {
     list: &'a mut NeighbourList,
     /// Tangential histories per entry.
@@ -660,15 +652,16 @@ struct Built<'a> {
     /// Positions at the build (the list's input).
     pos: &'a mut Vec<[f64; 2]>,
     cells: Option<Cells>,
-    /// Per phase, per member: its bodies.
-    ranges: [Vec<Range<usize>>; PHASES],
+    /// Per phase, the bounds of its chunks.
+    bounds: [Vec<usize>; PHASES],
     rebuilds: u64,
     error: Option<DemError>,
+    at: At,
 }
 
 /// What the members of a team share during [`System::run`]: the read-only parts of the
-/// system, and [`Raw`] views of the per-body arrays, which each member writes in its own
-/// range of bodies between barriers and reads whole only in phases where nobody writes them.
+/// system, and [`Raw`] views of the per-body arrays, which each chunk writes in its own
+/// bodies and reads whole only in phases where nobody writes them.
 struct Shared<'a> {
     cfg: &'a Config,
     props: &'a Props,
@@ -679,124 +672,103 @@ struct Shared<'a> {
     awake: Raw<bool>,
     near_walls: Raw<u64>,
     wall_xi: Raw<f64>,
-    /// One buffer of rows per member, for list builds.
+    /// One buffer of rows per chunk, for list builds.
     rows: Raw<Rows>,
-    slots: Vec<Slot>,
-    /// Per member: 1 when every body of its range was still in the last pass (asleep and
-    /// not woken: its state copied unchanged).
-    still: Vec<Slot>,
-    /// Per phase and member (`phase * size + rank`): ns spent in that phase since its
-    /// range was set.
-    busy: Vec<Slot>,
-    /// A build found the positions unusable (the error is in `built`).
-    failed: AtomicBool,
-    built: LeaderCell<Built<'a>>,
+    /// Per chunk of the update: the largest squared displacement of its bodies (bits).
+    moved: Vec<AtomicU64>,
+    /// Per chunk of the update: every body was still (asleep and not woken: its state
+    /// copied unchanged).
+    still: Vec<AtomicBool>,
+    /// Chunks per phase.
+    chunks: usize,
+    built: SerialCell<Built<'a>>,
 }
 
 impl Shared<'_> {
-    /// Member `m`'s part of passes `passes`; every member takes the same branches (the rebuild
-    /// and frozen flags come from all members' slots after a barrier). Returns the last pass
-    /// reached (the one that failed, if a build did) and the rebuild flag after it.
-    /// Frozen: every body was still in a pass (asleep, none stirring, none woken: no pair
-    /// computed, each state copied into the other buffer), so each later pass would copy the
-    /// same state again; the remaining passes are skipped (a bed wholly asleep costs nothing).
-    fn member<const F: bool, const R: bool, const S: bool>(
-        &self,
-        m: Member,
-        passes: Range<u64>,
-        mut rebuild: bool,
-        step0: u64,
-    ) -> (u64, bool) {
-        let half_skin2 = (0.5 * self.cfg.skin).powi(2);
-        let (mut last, end) = (passes.start, passes.end);
-        for k in passes {
-            last = k;
-            let (cur, nxt) = (
-                self.bufs[(k % 2) as usize],
-                self.bufs[((k + 1) % 2) as usize],
-            );
-            if rebuild && !self.build(m, cur, step0 + k) {
-                return (k, true);
-            }
-            let kick = if k == 0 { 0.5 } else { 1.0 };
-            // SAFETY: `built` changes only inside `build`, between barriers.
-            let ranges = &unsafe { self.built.get() }.ranges;
-            let range = |phase: usize| ranges[phase][m.rank].clone();
-            if S {
-                let t = Instant::now();
-                self.mark_awake(range(MARK), cur);
-                self.add_busy(MARK, m, t);
-                m.barrier.wait();
-            }
-            let t = Instant::now();
-            self.forces::<F, R, S>(range(FORCES), cur, kick);
-            self.add_busy(FORCES, m, t);
-            m.barrier.wait();
-            let t = Instant::now();
-            let (d2, still) = self.integrate::<R, S>(range(INTEGRATE), cur, nxt, kick);
-            self.add_busy(INTEGRATE, m, t);
-            self.slots[m.rank].0.store(d2.to_bits(), Ordering::Relaxed);
-            self.still[m.rank].0.store(still.into(), Ordering::Relaxed);
-            m.barrier.wait();
-            let max = self.slots.iter().map(|s| s.0.load(Ordering::Relaxed));
-            rebuild = max.map(f64::from_bits).fold(0.0, f64::max) > half_skin2;
-            let still = self.still.iter().all(|s| s.0.load(Ordering::Relaxed) == 1);
-            if S && still && !rebuild {
-                return (end - 1, false);
+    /// Chunk c of the open phase, on any member.
+    fn chunk<const F: bool, const R: bool, const S: bool>(&self, c: usize) {
+        // SAFETY: `built` is written only by `advance`, while no chunk runs.
+        let b = unsafe { self.built.get() };
+        let k = b.at.pass;
+        let (cur, nxt) = (
+            self.bufs[(k % 2) as usize],
+            self.bufs[((k + 1) % 2) as usize],
+        );
+        let kick = if k == 0 { 0.5 } else { 1.0 };
+        let range = |phase: usize| team::chunk(&b.bounds[phase], c);
+        match b.at.stage {
+            Stage::Start => unreachable!("no chunk before the first phase opens"),
+            Stage::Rows => self.rows_of_chunk(b, c),
+            Stage::Mark => self.mark_awake(range(MARK), cur),
+            Stage::Forces => self.forces::<F, R, S>(range(FORCES), cur, kick),
+            Stage::Integrate => {
+                let (d2, still) = self.integrate::<R, S>(range(INTEGRATE), cur, nxt, kick);
+                self.moved[c].store(d2.to_bits(), Ordering::Relaxed);
+                self.still[c].store(still, Ordering::Relaxed);
             }
         }
-        (last, rebuild)
     }
 
-    /// Adds the time since `start` to member `m`'s time in `phase`.
-    fn add_busy(&self, phase: usize, m: Member, start: Instant) {
-        let ns = start.elapsed().as_nanos() as u64;
-        self.busy[phase * m.size + m.rank]
-            .0
-            .fetch_add(ns, Ordering::Relaxed);
-    }
-
-    /// Per phase, per member: the time spent since the ranges were set (ns).
-    fn busy_times(&self, size: usize) -> [Vec<f64>; PHASES] {
-        std::array::from_fn(|phase| {
-            let slots = &self.busy[phase * size..(phase + 1) * size];
-            slots
-                .iter()
-                .map(|t| t.0.load(Ordering::Relaxed) as f64)
-                .collect()
-        })
-    }
-
-    /// A list build by the whole team: the leader wraps and checks the positions and sorts
-    /// them into cells, each member finds its bodies' rows and walls, the leader assembles
-    /// the list. False for every member when the positions are unusable.
-    fn build(&self, m: Member, cur: Buf, step: u64) -> bool {
-        if m.is_leader() {
-            // SAFETY: the others wait at the barrier below, holding no reference.
-            let b = unsafe { self.built.get_mut() };
-            if let Err(e) = self.prepare(b, cur, step) {
-                b.error = Some(e);
-                self.failed.store(true, Ordering::Relaxed);
+    /// The serial work after a phase (or before the first), and the next phase's chunk
+    /// count (`None`: the run is over): after the update, the rebuild test over every
+    /// chunk's displacement, and the end of the run when the last pass is done, or when
+    /// every body was still in a pass (asleep, none stirring, none woken: no pair computed,
+    /// each state copied into the other buffer, so each later pass would copy the same state
+    /// again: a bed wholly asleep costs nothing); a list build's serial parts; a build's
+    /// error ends the run too.
+    fn advance<const S: bool>(&self) -> Option<usize> {
+        // SAFETY: no chunk runs during an advance (`team::run`).
+        let b = unsafe { self.built.get_mut() };
+        let after_build = if S { Stage::Mark } else { Stage::Forces };
+        b.at.stage = match b.at.stage {
+            Stage::Start => return self.begin_pass::<S>(b),
+            Stage::Rows => {
+                self.assemble(b);
+                after_build
             }
-        }
-        m.barrier.wait();
-        if self.failed.load(Ordering::Relaxed) {
-            return false;
-        }
-        self.rows_of_member(m.rank);
-        m.barrier.wait();
-        if m.is_leader() {
-            // SAFETY: as above.
-            self.assemble(unsafe { self.built.get_mut() });
-        }
-        m.barrier.wait();
-        true
+            Stage::Mark => Stage::Forces,
+            Stage::Forces => Stage::Integrate,
+            Stage::Integrate => {
+                let half_skin2 = (0.5 * self.cfg.skin).powi(2);
+                let moved = self.moved.iter().map(|m| m.load(Ordering::Relaxed));
+                let max = moved.map(f64::from_bits).fold(0.0, f64::max);
+                b.at.rebuild = max > half_skin2;
+                let still = self.still.iter().all(|s| s.load(Ordering::Relaxed));
+                if S && still && !b.at.rebuild {
+                    b.at.pass = b.at.end - 1;
+                }
+                if b.at.pass + 1 == b.at.end {
+                    return None;
+                }
+                b.at.pass += 1;
+                return self.begin_pass::<S>(b);
+            }
+        };
+        Some(self.chunks)
+    }
+
+    /// The start of pass `b.at.pass`: a build's serial first part (a failure ends the run)
+    /// and its rows, or the pass's first phase.
+    fn begin_pass<const S: bool>(&self, b: &mut Built) -> Option<usize> {
+        let cur = self.bufs[(b.at.pass % 2) as usize];
+        b.at.stage = match b.at.rebuild {
+            true => {
+                if let Err(e) = self.prepare(b, cur, b.at.step0 + b.at.pass) {
+                    b.error = Some(e);
+                    return None;
+                }
+                Stage::Rows
+            }
+            false if S => Stage::Mark,
+            false => Stage::Forces,
+        };
+        Some(self.chunks)
     }
 
     /// Wraps x into [0, L) when periodic, takes the positions and checks them, sorts them
     /// into cells.
     fn prepare(&self, b: &mut Built, cur: Buf, step: u64) -> Result<(), DemError> {
-        // SAFETY: the leader alone runs, the others wait at a barrier.
+        // SAFETY: no chunk runs during an advance.
         let cur = unsafe { cur.dy.part(0..cur.dy.len()) };
         if let Some(l) = self.cfg.period {
             for d in cur.iter_mut() {
@@ -810,15 +782,14 @@ impl Shared<'_> {
         Ok(())
     }
 
-    /// Member `rank`'s rows (into its own buffer) and walls within reach of its bodies.
-    fn rows_of_member(&self, rank: usize) {
-        // SAFETY: the leader writes `built` only while the others wait.
-        let b = unsafe { self.built.get() };
-        let range = b.ranges[FORCES][rank].clone();
+    /// Chunk c's rows (into its own buffer) and walls within reach of its bodies, over the
+    /// force phase's chunks of the old list.
+    fn rows_of_chunk(&self, b: &Built, c: usize) {
+        let range = team::chunk(&b.bounds[FORCES], c);
         let input = self.input(b.pos);
         let cells = b.cells.as_ref().expect("cells of the build");
-        // SAFETY: each member writes its own buffer and its own bodies' walls.
-        let rows = unsafe { self.rows.part(rank..rank + 1) };
+        // SAFETY: each chunk writes its own buffer and its own bodies' walls.
+        let rows = unsafe { self.rows.part(c..c + 1) };
         b.list
             .rows(b.xi, range.clone(), &input, cells, &mut rows[0]);
         let near = unsafe { self.near_walls.part(range.clone()) };
@@ -827,26 +798,17 @@ impl Shared<'_> {
         }
     }
 
-    /// The members' rows into the new list, its histories and zeroed reactions, and the
-    /// members' new ranges (from
-    /// their times on the old ones, which restart).
+    /// The chunks' rows into the new list, its histories and zeroed reactions, and the
+    /// chunks over the new list.
     fn assemble(&self, b: &mut Built) {
-        // SAFETY: the leader alone runs, the others wait at a barrier.
+        // SAFETY: no chunk runs during an advance.
         let rows = unsafe { self.rows.all() };
         *b.list = NeighbourList::assemble(rows, &self.input(b.pos), b.xi);
         b.xi_raw = Raw::of(b.xi);
         b.react.clear();
         b.react.resize(b.list.nbr.len(), Reaction::default());
         b.react_raw = Raw::of(b.react);
-        let size = b.ranges[FORCES].len();
-        let split = Split {
-            ranges: std::mem::take(&mut b.ranges),
-            busy: self.busy_times(size),
-        };
-        b.ranges = split.balanced(b.list, b.pos.len(), size);
-        self.busy
-            .iter()
-            .for_each(|t| t.0.store(0, Ordering::Relaxed));
+        b.bounds = chunk_bounds(b.list, b.pos.len(), self.chunks / team::CHUNKS_PER_MEMBER);
         b.rebuilds += 1;
     }
 
@@ -1303,8 +1265,9 @@ impl Pass<'_> {
 mod tests {
     use super::*;
 
-    /// 40 grains dropped in a box of walls x = 0, x = 2 and y = 0, sleeping on.
-    fn pile() -> System {
+    /// `n` grains, `per_row` a row, dropped in a box of walls x = 0, x = 0.25 per_row and
+    /// y = 0, sleeping on.
+    fn pile_of(n: u64, per_row: u64) -> System {
         let wall = |origin, normal| Wall { origin, normal };
         let cfg = Config {
             law: ContactLaw::new(1e5, 1e5, 0.3, 0.5),
@@ -1315,7 +1278,7 @@ mod tests {
             rotation: false,
             walls: vec![
                 wall([0.0, 0.0], [1.0, 0.0]),
-                wall([2.0, 0.0], [-1.0, 0.0]),
+                wall([0.25 * per_row as f64, 0.0], [-1.0, 0.0]),
                 wall([0.0, 0.0], [0.0, 1.0]),
             ],
             skin: 0.02,
@@ -1324,20 +1287,25 @@ mod tests {
                 steps: 200,
             }),
         };
-        let bodies: Vec<Body> = (0..40)
+        let bodies: Vec<Body> = (0..n)
             .map(|k| Body {
                 id: k + 1,
                 kind: 1,
                 radius: if k % 3 == 0 { 0.1 } else { 0.08 },
                 pos: [
-                    0.12 + 0.22 * (k % 8) as f64 + 0.01 * (k / 8) as f64,
-                    0.12 + 0.22 * (k / 8) as f64,
+                    0.12 + 0.22 * (k % per_row) as f64 + 0.01 * (k / per_row) as f64,
+                    0.12 + 0.22 * (k / per_row) as f64,
                 ],
                 vel: [0.0; 2],
                 driven: false,
             })
             .collect();
         System::new(cfg, &bodies).unwrap()
+    }
+
+    /// 40 grains in a box 2 wide.
+    fn pile() -> System {
+        pile_of(40, 8)
     }
 
     /// What a frame and the force log read of a system, bit for bit.
@@ -1371,5 +1339,33 @@ mod tests {
             "the pile never slept"
         );
         assert_eq!(state(&skipped), state(&stepped));
+    }
+
+    /// Runs `steps` of `sys` in a pool of `threads`.
+    fn run_on(sys: &mut System, threads: usize, steps: u64) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        assert_eq!(
+            pool.install(|| sys.team_size()),
+            threads,
+            "400 grains: a team each"
+        );
+        pool.install(|| sys.run(steps)).unwrap();
+    }
+
+    /// Which member computes which chunk changes from phase to phase (and the team's size
+    /// from call to call): the state stays the same bit for bit as on one thread.
+    #[test]
+    fn teams_of_any_size_changing_between_runs_step_bit_for_bit_alike() {
+        let mut one = pile_of(400, 20);
+        run_on(&mut one, 1, 3000);
+        let mut mixed = pile_of(400, 20);
+        for (threads, steps) in [(2, 1000), (1, 700), (3, 800), (2, 500)] {
+            run_on(&mut mixed, threads, steps);
+        }
+        assert!(one.rebuilds() > 3, "{} list builds", one.rebuilds());
+        assert_eq!(state(&one), state(&mixed));
     }
 }
