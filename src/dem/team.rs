@@ -44,7 +44,8 @@ pub const CHUNKS_PER_MEMBER: usize = CUTS.len();
 const FINISHED: u64 = u64::MAX;
 
 /// One member's segment of the open phase's chunks, packed in a word: the phase's epoch
-/// (its low 32 bits), and the chunks not yet taken, `front..back` (16 bits each).
+/// (its low 32 bits: a member would have to sleep through 2³² phases to take a chunk of the
+/// wrong one), and the chunks not yet taken, `front..back` (16 bits each).
 #[derive(Debug, Default)]
 #[repr(align(128))]
 struct Segment(AtomicU64);
@@ -98,7 +99,7 @@ impl Schedule {
         let next = match chunks {
             Some(c) => {
                 let size = self.segments.len();
-                assert!(c < 1 << 16, "{c} chunks in a phase; at most 65535");
+                assert!(c > 0 && c < 1 << 16, "{c} chunks in a phase; 1 to 65535");
                 self.remaining.store(c, Ordering::Relaxed);
                 for (k, s) in self.segments.iter().enumerate() {
                     let word = pack(epoch as u32, k * c / size, (k + 1) * c / size);
