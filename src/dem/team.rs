@@ -144,20 +144,24 @@ impl Schedule {
     }
 
     /// Member `rank`'s loop until the run is over: takes chunks of the open phase and runs
-    /// `chunk` on each; the member completing a phase's last one runs `advance` and opens
-    /// the phase it returns.
+    /// `chunk` on each; the member completing a phase's last one (the last to count its
+    /// chunks done) runs `advance` and opens the phase it returns.
     fn serve(&self, rank: usize, chunk: &impl Fn(usize), advance: &impl Fn() -> Option<usize>) {
         loop {
             let epoch = self.epoch.load(Ordering::Acquire);
             if epoch == FINISHED {
                 return;
             }
+            let mut done = 0;
             while let Some(c) = self.take(rank, epoch) {
                 chunk(c);
-                // AcqRel: the last to complete sees every chunk's writes
-                if self.remaining.fetch_sub(1, Ordering::AcqRel) == 1 {
-                    self.open(epoch + 1, advance());
-                }
+                done += 1;
+            }
+            // counted once the member finds nothing left to take (a member preempted with
+            // completed chunks uncounted holds the phase up as long as one holding a chunk
+            // would); AcqRel: the last to count sees every chunk's writes
+            if done > 0 && self.remaining.fetch_sub(done, Ordering::AcqRel) == done {
+                self.open(epoch + 1, advance());
             }
             self.wait_past(epoch);
         }
