@@ -87,8 +87,8 @@ pub struct PressureSetup<'a> {
     pub inflow: bool,
 }
 
-/// The starting value p(X_b) of each flowing run of two nodes or more (docs/METHOD.md §4.8,
-/// §4.10). A run of one node is the face's own node, which keeps lithostatic p.
+/// The starting value p(X_b) of each flowing run (docs/METHOD.md §4.8, §4.10): of two nodes or
+/// more, and with [`Boundary::Passive`] of one node too ([`Boundary::starts_face_node`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Boundary<'a> {
     /// Lithostatic, ρg(Y_s − Y) (paper §5.2.1: the rigid region's p).
@@ -106,6 +106,15 @@ pub enum Boundary<'a> {
     /// Option `dem-boundary`: this field, the DEM's pressure (5.7) as a continuum stress, where
     /// it is finite and positive (a diagnostic: it takes the DEM's forces).
     Dem(&'a [f64]),
+}
+
+impl Boundary<'_> {
+    /// Whether the rule also starts a run of one node, the face's own. Only the passive limit
+    /// does: the others read the flow at X_b (D̂ there, or the DEM's pressure, low in a cell
+    /// the blade fills in part), which a lone face node does not give.
+    fn starts_face_node(&self) -> bool {
+        matches!(self, Boundary::Passive)
+    }
 }
 
 /// 1 − k D̂_yy below this leaves a node of `overburden-boundary` lithostatic: the vertical
@@ -252,11 +261,11 @@ pub fn solve(
     ))
 }
 
-/// Sets the last node (X_b) of each run of two nodes or more by `setup.boundary`, plus the
-/// bed's momentum flux with `setup.inflow`; returns the warnings: the rows where the rule gives
-/// no value (they keep lithostatic), and those whose bed ahead the grid cuts. A run of one node
-/// is the face's own node, a cell the blade fills in part (the DEM's continuum pressure there
-/// reads low with its solid fraction); it keeps lithostatic.
+/// Sets the last node (X_b) of each run by `setup.boundary` (a run of one node, the face's
+/// own, only where [`Boundary::starts_face_node`]; else it keeps lithostatic), plus the bed's
+/// momentum flux with `setup.inflow` (runs of two nodes or more); returns the warnings: the
+/// rows where the rule gives no value (they keep lithostatic), and those whose bed ahead the
+/// grid cuts.
 fn set_boundary(
     kin: &Kinematics,
     setup: &PressureSetup,
@@ -264,24 +273,23 @@ fn set_boundary(
     p: &mut [f64],
 ) -> Vec<String> {
     let g = &kin.grid;
+    // σ_yy (5.1) carrying the column above: p (1 − k D̂_yy) = ρg(Y_s − Y), given k D̂_yy.
+    let carrying = |lithostatic: f64, k_dyy: f64| {
+        let carry = 1.0 - k_dyy;
+        (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
+    };
     let value = |k: usize, lithostatic: f64| -> Option<f64> {
         match setup.boundary {
             Boundary::Lithostatic => Some(lithostatic),
             Boundary::Dem(field) => Some(field[k]).filter(|b| b.is_finite() && *b > 0.0),
-            Boundary::Overburden => {
-                let carry = 1.0 - setup.k * kin.dyy[k] / kin.dnorm[k];
-                (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
-            }
-            Boundary::Passive => {
-                let carry = 1.0 - setup.k / std::f64::consts::SQRT_2;
-                (carry >= OVERBURDEN_FLOOR).then(|| lithostatic / carry)
-            }
+            Boundary::Overburden => carrying(lithostatic, setup.k * kin.dyy[k] / kin.dnorm[k]),
+            Boundary::Passive => carrying(lithostatic, setup.k / std::f64::consts::SQRT_2),
         }
     };
-    let passive = matches!(setup.boundary, Boundary::Passive);
+    let single = setup.boundary.starts_face_node();
     let inflow_on = setup.inflow && !matches!(setup.boundary, Boundary::Dem(_));
     let (mut kept, mut cut) = (Vec::new(), Vec::new());
-    for r in runs.iter().filter(|r| r.last > r.first || passive) {
+    for r in runs.iter().filter(|r| r.last > r.first || single) {
         let k = g.index(r.last, r.iy);
         match value(k, p[k]) {
             Some(b) => p[k] = b,
