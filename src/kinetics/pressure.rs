@@ -88,7 +88,7 @@ pub struct PressureSetup<'a> {
 }
 
 /// The starting value p(X_b) of each flowing run (docs/METHOD.md §4.8, §4.10): of two nodes or
-/// more, and with [`Boundary::Passive`] of one node too ([`Boundary::starts_face_node`]).
+/// more, and with [`Boundary::Passive`] of one node too (the face's own).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Boundary<'a> {
     /// Lithostatic, ρg(Y_s − Y) (paper §5.2.1: the rigid region's p).
