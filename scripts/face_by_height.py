@@ -11,9 +11,10 @@ forces (as `sides_by_height.py`: n̂·(x_grain − x_disc) > 0) binned by the gr
 the tip's centre in rows of h, per frame and per unit height, over every EVERY-th frame with
 its step in [FROM_STEP, TO_STEP]. Prints each row, and each band's F_N (ESPM, DEM, ratio) and
 δ = atan(F_T / F_N) of both."""
-import glob, json, math, os, sys
+import json, math, sys
 import h5py
 import numpy as np
+from plough_contacts import frames, plough_of
 
 out, d, lo, hi = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 every = int(sys.argv[5]) if len(sys.argv) > 5 else 1
@@ -28,36 +29,24 @@ valid = f["masks/valid"][()].astype(bool)
 integrated = f["masks/integrated"][()].astype(bool)
 ny, nx = sxx.shape
 
-dump = next(q for q in (f"{d}/dump.{lo}.txt", f"{d}/plough.{lo}.txt") if os.path.exists(q))
-lines = open(dump).read().split("\n")
-names = lines[8].split()[2:]
-atoms = [dict(zip(names, map(float, l.split()))) for l in lines[9:] if l.strip()]
-y_tip = min(r["y"] for r in atoms if r["type"] == 2)
-plough = {int(r["id"]) for r in atoms if r["type"] == 2}
-dem, frames = {}, 0
-paths = sorted(glob.glob(f"{d}/contacts.*.txt"), key=lambda p: int(p.split(".")[-2]))
-for path in [p for p in paths if lo <= int(p.split(".")[-2]) <= hi][::every]:
-    frames += 1
-    for l in open(path).read().split("\n")[9:]:
-        v = l.split()
-        if not v or (int(v[6]) in plough) == (int(v[7]) in plough):
-            continue
-        v = list(map(float, v))
-        first = int(v[6]) in plough
-        disc, grain, sign = (v[0:2], v[3:5], 1) if first else (v[3:5], v[0:2], -1)
+y_tip, plough = plough_of(d, lo)
+dem, count = {}, 0
+for contacts in frames(d, lo, hi, plough, every):
+    count += 1
+    for disc, grain, force in contacts:
         if n @ (np.array(grain) - np.array(disc)) <= 0:
             continue
         row = int(math.floor((grain[1] - y_tip) / h + 0.5))
-        dem[row] = dem.get(row, np.zeros(2)) + sign * np.array(v[9:11])
+        dem[row] = dem.get(row, np.zeros(2)) + np.array(force)
 
-print(f"{frames} frames; the tip's centre at y = {y_tip}; H_bed = {settings['h_bed']:.2f}")
+print(f"{count} frames; the tip's centre at y = {y_tip}; H_bed = {settings['h_bed']:.2f}")
 print("    Y  ESPM F_N/dY  DEM F_N/dY  ESPM F_T/dY  DEM F_T/dY  band")
 bands = {}
 for iy in range(ny):
     y = y0 + iy * h
     if y < -1e-9:
         continue
-    f_dem = dem.get(int(round(y / h)), np.zeros(2)) / max(frames, 1) / h
+    f_dem = dem.get(int(round(y / h)), np.zeros(2)) / max(count, 1) / h
     d_n, d_t = -(n @ f_dem), t @ f_dem
     x_face = -y / math.tan(a)
     ix = next((i for i in range(nx) if x0 + i * h > x_face + 1e-9 and valid[iy, i]
